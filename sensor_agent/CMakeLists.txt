@@ -3,6 +3,11 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENNI2 REQUIRED IMPORTED_TARGET libopenni2)
 
+# rgbd_recording: the agent's recording file (protobuf, idl/proto).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/recording/CMakeLists.txt)
+  add_subdirectory(recording)
+endif()
+
 # rgbd_agent: the robot-only parts (OpenNI2 device and .oni file source, sharpness score).
 add_library(rgbd_agent
   openni2_source.cpp

@@ -59,6 +59,15 @@ Result<std::vector<uint8_t>> TurboJpeg::encode(const cv::Mat& bgr, int quality) 
   return std::vector<uint8_t>(buffer_, buffer_ + jpeg_size);
 }
 
+std::string TurboJpeg::reset_decompressor() {
+  // libjpeg-turbo 2.1 leaves a handle that failed mid-stream unusable: the
+  // next good stream then reads as a 0x0 image. A fresh handle costs ~10 us.
+  std::string error = tj_error(decompressor_);
+  tjDestroy(decompressor_);
+  decompressor_ = tjInitDecompress();
+  return error;
+}
+
 Result<cv::Mat> TurboJpeg::decode(const uint8_t* data, size_t size, int width, int height) {
   using R = Result<cv::Mat>;
   if (decompressor_ == nullptr)
@@ -71,7 +80,7 @@ Result<cv::Mat> TurboJpeg::decode(const uint8_t* data, size_t size, int width, i
   int colourspace = 0;
   if (tjDecompressHeader3(decompressor_, data, static_cast<unsigned long>(size), &w, &h,
                           &subsampling, &colourspace) != 0) {
-    return R::failure("jpeg: bad header: " + tj_error(decompressor_));
+    return R::failure("jpeg: bad header: " + reset_decompressor());
   }
   if (w != width || h != height) {
     return R::failure("jpeg: image is " + std::to_string(w) + "x" + std::to_string(h) +
@@ -80,7 +89,7 @@ Result<cv::Mat> TurboJpeg::decode(const uint8_t* data, size_t size, int width, i
   cv::Mat bgr(height, width, CV_8UC3);
   if (tjDecompress2(decompressor_, data, static_cast<unsigned long>(size), bgr.data, width,
                     static_cast<int>(bgr.step[0]), height, TJPF_BGR, kDecodeFlags) != 0) {
-    return R::failure("jpeg: decoding failed: " + tj_error(decompressor_));
+    return R::failure("jpeg: decoding failed: " + reset_decompressor());
   }
   return bgr;
 }

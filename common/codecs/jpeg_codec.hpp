@@ -30,6 +30,9 @@ class TurboJpeg {
   Result<cv::Mat> decode(const uint8_t* data, size_t size, int width, int height);
 
  private:
+  // Replaces the decompressor after a failure; returns the failure's message.
+  std::string reset_decompressor();
+
   void* compressor_ = nullptr;       // tjhandle, kept opaque so turbojpeg.h stays private
   void* decompressor_ = nullptr;     // tjhandle
   unsigned char* buffer_ = nullptr;  // tjAlloc'ed, reused between frames

@@ -10,3 +10,13 @@ add_library(rgbd_dds
 target_include_directories(rgbd_dds PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_dds PUBLIC rgbd_common fastrtps fastcdr)
 rgbd_set_warnings(rgbd_dds)
+
+# rgbd_wire: ToMsg/FromMsg of the topics every process shares (frames,
+# status, SLAM outputs). Plain conversions; the algorithms see only the plain types.
+add_library(rgbd_wire
+  frame_messages.cpp
+  slam_messages.cpp
+)
+target_include_directories(rgbd_wire PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rgbd_wire PUBLIC rgbd_idl rgbd_codecs rgbd_common)
+rgbd_set_warnings(rgbd_wire)

@@ -6,6 +6,7 @@ namespace rgbd::dds {
 // publisher and its subscribers cannot disagree on spelling.
 inline constexpr const char* kTopicFrames = "rgbd/frames";              // RgbdFrame
 inline constexpr const char* kTopicEndOfStream = "rgbd/end_of_stream";  // EndOfStream
+inline constexpr const char* kTopicFrameAck = "rgbd/frame_ack";         // FrameAck
 inline constexpr const char* kTopicPose = "slam/pose";                  // TrackedPose
 inline constexpr const char* kTopicKeyframes = "slam/keyframes";        // Keyframe
 inline constexpr const char* kTopicGraph = "slam/graph";                // OptimizedGraph

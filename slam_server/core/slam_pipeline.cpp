@@ -53,20 +53,28 @@ Status SlamPipeline::finish() {
   return backend_.finish();
 }
 
+namespace {
+
+Pose pose_in(const MapSnapshot* snapshot, const FrameResult& r) {
+  if (snapshot) {
+    auto it = snapshot->T_world_kf.find(r.reference_keyframe);
+    if (it != snapshot->T_world_kf.end()) return it->second * r.T_kf_cam;
+  }
+  return r.T_world_cam;
+}
+
+}  // namespace
+
+Pose SlamPipeline::optimized_pose(const FrameResult& result) const {
+  return pose_in(backend_.latest().get(), result);
+}
+
 Trajectory SlamPipeline::trajectory() const {
   const auto snapshot = backend_.latest();
   Trajectory trajectory;
   trajectory.reserve(results_.size());
-  for (const FrameResult& r : results_) {
-    StampedPose pose;
-    pose.stamp_ns = r.stamp_ns;
-    pose.T_world_cam = r.T_world_cam;
-    if (snapshot) {
-      auto it = snapshot->T_world_kf.find(r.reference_keyframe);
-      if (it != snapshot->T_world_kf.end()) pose.T_world_cam = it->second * r.T_kf_cam;
-    }
-    trajectory.push_back(pose);
-  }
+  for (const FrameResult& r : results_)
+    trajectory.push_back({r.stamp_ns, pose_in(snapshot.get(), r)});
   return trajectory;
 }
 

@@ -40,6 +40,11 @@ class SlamPipeline {
 
   // Poses of every processed frame with the newest optimized keyframes.
   Trajectory trajectory() const;
+  // One frame's pose with the newest optimized keyframes (what trajectory()
+  // holds for it), for publishing while the run goes on.
+  Pose optimized_pose(const FrameResult& result) const;
+  // The back-end's newest solve (version 0 before the first). Any thread.
+  std::shared_ptr<const MapSnapshot> latest_snapshot() const { return backend_.latest(); }
   const std::vector<FrameResult>& frame_results() const { return results_; }
   const PipelineCounters& counters() const { return counters_; }
   const StageTimings& frontend_timings() const { return frontend_.timings(); }

@@ -110,6 +110,23 @@ TEST(CorruptInput, EveryTruncationFails) {
   }
 }
 
+// A decoder that failed must not poison the next, intact stream (TurboJPEG's
+// handle did: the good frame after a corrupt one read as 0x0).
+TEST(CorruptInput, IntactStreamDecodesAfterEveryKindOfFailure) {
+  for (const auto& s : subjects()) {
+    std::vector<uint8_t> flipped = s.encoded;
+    for (size_t i = flipped.size() / 3; i < flipped.size(); i += 5) flipped[i] ^= 0x5A;
+    const std::vector<std::vector<uint8_t>> damaged = {
+        std::vector<uint8_t>(s.encoded.begin(), s.encoded.begin() + s.encoded.size() / 2), flipped,
+        std::vector<uint8_t>(64, 0xFF)};
+    for (size_t d = 0; d < damaged.size(); ++d) {
+      (void)decode_exact(s, damaged[d], damaged[d].size());
+      auto r = decode_exact(s, s.encoded, s.encoded.size());
+      EXPECT_TRUE(r.ok()) << s.name << " after damage " << d << ": " << r.error();
+    }
+  }
+}
+
 TEST(CorruptInput, NullAndEmptyBuffersFail) {
   for (const auto& s : subjects()) {
     EXPECT_FALSE(s.decode(nullptr, 0, kWidth, kHeight).ok()) << s.name;

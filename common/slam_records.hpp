@@ -1,0 +1,47 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/codecs/encoded_frame.hpp"
+#include "common/types.hpp"
+
+namespace rgbd {
+
+// What the SLAM server publishes, as plain data for the processes that
+// consume it (map server, viewers, tools); the DDS layer converts.
+
+// How a frame's pose was obtained (values match rgbd_msg::TrackingStatus).
+enum class TrackingState { kInitialized, kTracking, kVoOnly, kMapOnly, kLost };
+const char* to_string(TrackingState state);
+
+struct PoseRecord {
+  uint64_t seq = 0;
+  int64_t stamp_ns = 0;
+  Pose T_world_cam = Pose::Identity();
+  TrackingState state = TrackingState::kLost;
+  int64_t keyframe_id = -1;  // -1 before the first keyframe
+  uint32_t map_matches = 0;
+};
+
+// A keyframe with the agent's compressed frame, bytes unchanged.
+struct KeyframeRecord {
+  int64_t id = 0;
+  Pose T_world_cam = Pose::Identity();  // as estimated when it was made
+  codec::EncodedFrame frame;            // frame.sequence / stamp_ns identify the source frame
+};
+
+struct KeyframePoseRecord {
+  int64_t keyframe_id = 0;
+  int64_t stamp_ns = 0;
+  Pose T_world_cam = Pose::Identity();
+};
+
+// Every keyframe's pose after one back-end solve; version increases.
+struct GraphRecord {
+  uint64_t version = 0;
+  int64_t stamp_ns = 0;
+  std::vector<KeyframePoseRecord> keyframes;
+};
+
+}  // namespace rgbd

@@ -1,0 +1,73 @@
+#include "slam_server/dds/frame_intake.hpp"
+
+#include <utility>
+
+namespace rgbd::slam {
+
+namespace {
+
+bool same_camera(const CameraIntrinsics& a, const CameraIntrinsics& b) {
+  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
+         a.cx == b.cx && a.cy == b.cy && a.distortion == b.distortion &&
+         a.depth_units_per_metre == b.depth_units_per_metre;
+}
+
+}  // namespace
+
+void FrameIntake::note_seen(uint64_t seq) {
+  if (last_seq_ && seq <= *last_seq_) return;
+  if (last_seq_) missing_ += seq - *last_seq_ - 1;
+  last_seq_ = seq;
+}
+
+void FrameIntake::reject(uint64_t seq, const std::string& reason) {
+  ++rejected_[reason];
+  note_seen(seq);
+}
+
+Result<RgbdFrame> FrameIntake::refuse(const char* reason, std::string detail,
+                                      Rejection* rejection) {
+  ++rejected_[reason];
+  if (rejection) *rejection = {reason, detail};
+  return Result<RgbdFrame>::failure(std::move(detail));
+}
+
+Result<RgbdFrame> FrameIntake::admit(const codec::EncodedFrame& frame, Rejection* rejection) {
+  const std::string which = "frame " + std::to_string(frame.sequence) + ": ";
+  if (last_seq_) {
+    if (frame.sequence == *last_seq_) {
+      return refuse(reject::kDuplicateSeq, which + "duplicate sequence number", rejection);
+    }
+    if (frame.sequence < *last_seq_) {
+      return refuse(reject::kOutOfOrderSeq,
+                    which + "arrived after frame " + std::to_string(*last_seq_), rejection);
+    }
+  }
+  // A frame refused below still counts as seen, so it is not also missing.
+  note_seen(frame.sequence);
+  if (Status valid = frame.camera.validate(); !valid) {
+    return refuse(reject::kBadIntrinsics, which + valid.error(), rejection);
+  }
+  if (camera_ && !same_camera(*camera_, frame.camera)) {
+    return refuse(reject::kCameraChanged, which + "intrinsics differ from the stream's first frame",
+                  rejection);
+  }
+  auto decoded = codec::decode_frame(frame);
+  if (!decoded) {
+    // decode_frame names the image that failed; the intrinsics passed above.
+    const bool color = decoded.error().find("colour:") != std::string::npos;
+    return refuse(color ? reject::kCorruptColor : reject::kCorruptDepth, decoded.error(),
+                  rejection);
+  }
+  if (!camera_) camera_ = frame.camera;
+  ++accepted_;
+  return decoded;
+}
+
+uint64_t FrameIntake::rejected_total() const {
+  uint64_t n = 0;
+  for (const auto& [reason, count] : rejected_) n += count;
+  return n;
+}
+
+}  // namespace rgbd::slam

@@ -1,0 +1,358 @@
+#include "slam_server/dds/slam_node.hpp"
+
+#include <chrono>
+#include <map>
+#include <optional>
+#include <utility>
+
+#include "common/dds/frame_messages.hpp"
+#include "common/dds/participant.hpp"
+#include "common/dds/publisher.hpp"
+#include "common/dds/slam_messages.hpp"
+#include "common/dds/subscriber.hpp"
+#include "common/dds/topics.hpp"
+#include "common/logging.hpp"
+#include "rgbd_msg/rgbd_framePubSubTypes.h"
+#include "rgbd_msg/rgbd_slamPubSubTypes.h"
+#include "rgbd_msg/rgbd_statusPubSubTypes.h"
+#include "slam_server/dds/frame_intake.hpp"
+
+namespace rgbd::slam {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+int64_t wall_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::chrono::milliseconds seconds_to_ms(double s) {
+  return std::chrono::milliseconds(static_cast<int64_t>(s * 1000.0));
+}
+
+TrackingState to_state(TrackingStatus status) {
+  switch (status) {
+    case TrackingStatus::kInitialized:
+      return TrackingState::kInitialized;
+    case TrackingStatus::kTracking:
+      return TrackingState::kTracking;
+    case TrackingStatus::kVoOnly:
+      return TrackingState::kVoOnly;
+    case TrackingStatus::kMapOnly:
+      return TrackingState::kMapOnly;
+    case TrackingStatus::kLost:
+      return TrackingState::kLost;
+  }
+  return TrackingState::kLost;
+}
+
+template <typename T>
+std::unique_ptr<T> take_or_fail(Result<std::unique_ptr<T>> made, const char* what,
+                                std::string* error) {
+  if (!made) {
+    if (error->empty()) *error = std::string(what) + ": " + made.error();
+    return nullptr;
+  }
+  return std::move(made.value());
+}
+
+}  // namespace
+
+struct SlamNode::Impl {
+  using FrameSub = dds::Subscriber<rgbd_msg::RgbdFramePubSubType>;
+  using EndSub = dds::Subscriber<rgbd_msg::EndOfStreamPubSubType>;
+  using PosePub = dds::Publisher<rgbd_msg::TrackedPosePubSubType>;
+  using KeyframePub = dds::Publisher<rgbd_msg::KeyframePubSubType>;
+  using GraphPub = dds::Publisher<rgbd_msg::OptimizedGraphPubSubType>;
+  using AckPub = dds::Publisher<rgbd_msg::FrameAckPubSubType>;
+  using StatusPub = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
+
+  SlamNodeOptions options;
+  SlamConfig config;
+  std::shared_ptr<spdlog::logger> log = get_logger("slam_server.node");
+
+  std::unique_ptr<dds::Participant> participant;
+  std::unique_ptr<FrameSub> frames;
+  std::unique_ptr<EndSub> end_of_stream;
+  std::unique_ptr<PosePub> poses;
+  std::unique_ptr<KeyframePub> keyframes;
+  std::unique_ptr<GraphPub> graph;
+  std::unique_ptr<AckPub> acks;
+  std::unique_ptr<StatusPub> status;
+
+  FrameIntake intake;
+  std::unique_ptr<SlamPipeline> pipeline;
+  StageTimings timings;
+  SlamNodeCounters counters;
+  std::optional<rgbd_msg::EndOfStream> eos;
+  std::map<int64_t, int64_t> keyframe_stamps;  // keyframe id -> frame stamp
+  uint64_t published_graph_version = 0;
+  uint64_t frames_consumed = 0;
+
+  void handle(rgbd_msg::RgbdFrame&& msg);
+  void publish_ack(uint64_t seq, bool accepted);
+  void publish_graph_if_new(bool force);
+  void publish_status();
+  bool stream_complete() const;
+  ProcessStatusRecord status_record() const;
+};
+
+SlamNode::SlamNode() : impl_(std::make_unique<Impl>()) {}
+SlamNode::~SlamNode() = default;
+
+Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& options,
+                                                   const SlamConfig& config) {
+  using R = Result<std::unique_ptr<SlamNode>>;
+  if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
+  if (!(options.status_period_s > 0.0)) return R::failure("status_period_s must be > 0");
+  std::unique_ptr<SlamNode> node(new SlamNode());
+  Impl& n = *node->impl_;
+  n.options = options;
+  n.config = config;
+
+  auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
+  if (!participant) return R::failure(participant.error());
+  n.participant = std::move(participant.value());
+  dds::Participant& p = *n.participant;
+
+  std::string error;
+  const dds::TopicQos frame_qos =
+      options.live_frames ? dds::TopicQos::live(2) : dds::TopicQos::replay(16);
+  n.frames =
+      take_or_fail(Impl::FrameSub::create(p, dds::kTopicFrames, frame_qos, 2), "frames", &error);
+  n.end_of_stream =
+      take_or_fail(Impl::EndSub::create(p, dds::kTopicEndOfStream, dds::TopicQos::latched(1)),
+                   "end of stream", &error);
+  n.poses = take_or_fail(Impl::PosePub::create(p, dds::kTopicPose, dds::TopicQos::live(8)), "poses",
+                         &error);
+  n.keyframes =
+      take_or_fail(Impl::KeyframePub::create(p, dds::kTopicKeyframes,
+                                             dds::TopicQos::latched(options.keyframe_history)),
+                   "keyframes", &error);
+  n.graph = take_or_fail(Impl::GraphPub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1)),
+                         "graph", &error);
+  n.acks = take_or_fail(Impl::AckPub::create(p, dds::kTopicFrameAck, dds::TopicQos::status()),
+                        "frame acks", &error);
+  n.status = take_or_fail(
+      Impl::StatusPub::create(p, dds::kTopicSlamStatus, dds::TopicQos::status()), "status", &error);
+  if (!error.empty()) return R::failure(error);
+  n.log->info("on DDS domain {} (profile {}), frames QoS {}", options.domain, options.dds_profile,
+              options.live_frames ? "live (best-effort)" : "replay (reliable)");
+  return R(std::move(node));
+}
+
+void SlamNode::Impl::publish_ack(uint64_t seq, bool accepted) {
+  ++frames_consumed;
+  rgbd_msg::FrameAck ack;
+  ack.seq(seq);
+  ack.frames_consumed(frames_consumed);
+  ack.accepted(accepted);
+  if (Status s = acks->publish(ack); !s) log->warn("frame ack {}: {}", seq, s.error());
+}
+
+void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
+  ++counters.received;
+  const uint64_t seq = msg.seq();
+  auto encoded = [&] {
+    ScopedTimer t(timings, "convert");
+    return dds::from_msg(std::move(msg));
+  }();
+  if (!encoded) {
+    intake.reject(seq, reject::kUnknownCodec);
+    log->warn("frame {} rejected ({}): {}", seq, reject::kUnknownCodec, encoded.error());
+    publish_ack(seq, false);
+    return;
+  }
+  FrameIntake::Rejection rejection;
+  auto frame = [&] {
+    ScopedTimer t(timings, "decode");
+    return intake.admit(*encoded, &rejection);
+  }();
+  if (!frame) {
+    log->warn("frame {} rejected ({}): {}", seq, rejection.reason, rejection.detail);
+    publish_ack(seq, false);
+    return;
+  }
+  if (!pipeline) {
+    const CameraIntrinsics& camera = *intake.camera();
+    log->info("stream starts at frame {}: {}x{} fx {} fy {} cx {} cy {}", seq, camera.width,
+              camera.height, camera.fx, camera.fy, camera.cx, camera.cy);
+    pipeline = std::make_unique<SlamPipeline>(config, camera);
+  }
+  const FrameResult result = [&] {
+    ScopedTimer t(timings, "slam");
+    return pipeline->process(*frame);
+  }();
+  if (result.status == TrackingStatus::kLost) log->warn("frame {} lost: {}", seq, result.failure);
+
+  ScopedTimer t(timings, "publish");
+  PoseRecord pose;
+  pose.seq = seq;
+  pose.stamp_ns = result.stamp_ns;
+  pose.T_world_cam = pipeline->optimized_pose(result);
+  pose.state = to_state(result.status);
+  pose.keyframe_id = static_cast<int64_t>(result.reference_keyframe);
+  pose.map_matches = static_cast<uint32_t>(result.map_matches < 0 ? 0 : result.map_matches);
+  if (Status s = poses->publish(dds::to_msg(pose)); s) {
+    ++counters.poses_published;
+  } else {
+    log->warn("pose {}: {}", seq, s.error());
+  }
+  if (result.is_keyframe) {
+    KeyframeRecord keyframe;
+    keyframe.id = static_cast<int64_t>(result.reference_keyframe);
+    keyframe.T_world_cam = result.T_world_cam;
+    keyframe.frame = std::move(*encoded);
+    keyframe_stamps[keyframe.id] = keyframe.frame.stamp_ns;
+    if (Status s = keyframes->publish(dds::to_msg(keyframe)); s) {
+      ++counters.keyframes_published;
+    } else {
+      log->error("keyframe {}: {}", keyframe.id, s.error());
+    }
+  }
+  publish_ack(seq, true);
+  publish_graph_if_new(false);
+}
+
+void SlamNode::Impl::publish_graph_if_new(bool force) {
+  if (!pipeline) return;
+  const auto snapshot = pipeline->latest_snapshot();
+  if (!snapshot || snapshot->T_world_kf.empty()) return;
+  if (!force && snapshot->version <= published_graph_version) return;
+  GraphRecord record;
+  record.version = snapshot->version;
+  record.stamp_ns = wall_ns();
+  record.keyframes.reserve(snapshot->T_world_kf.size());
+  for (const auto& [id, T_world_kf] : snapshot->T_world_kf) {
+    const auto kf_id = static_cast<int64_t>(id);
+    auto stamp = keyframe_stamps.find(kf_id);
+    record.keyframes.push_back(
+        {kf_id, stamp == keyframe_stamps.end() ? 0 : stamp->second, T_world_kf});
+  }
+  if (Status s = graph->publish(dds::to_msg(record)); s) {
+    ++counters.graphs_published;
+    published_graph_version = snapshot->version;
+  } else {
+    log->warn("graph version {}: {}", snapshot->version, s.error());
+  }
+}
+
+ProcessStatusRecord SlamNode::Impl::status_record() const {
+  ProcessStatusRecord s;
+  s.process = "slam_server";
+  s.stamp_ns = wall_ns();
+  s.frames_in = counters.received;
+  s.frames_out = counters.poses_published;
+  s.dropped = intake.missing() + counters.dropped;
+  s.rejected = intake.rejected();
+  return s;
+}
+
+void SlamNode::Impl::publish_status() {
+  if (Status s = status->publish(dds::to_msg(status_record())); !s)
+    log->warn("status: {}", s.error());
+}
+
+bool SlamNode::Impl::stream_complete() const {
+  if (!eos) return false;
+  if (eos->frame_count() == 0) return true;
+  return intake.last_seq() && *intake.last_seq() >= eos->last_seq();
+}
+
+Status SlamNode::run(const std::atomic<bool>& stop) {
+  Impl& n = *impl_;
+  const auto start = Clock::now();
+  auto last_status = start;
+  auto last_report = start;
+  auto last_frame = start;
+  std::optional<Clock::time_point> eos_at;
+  n.publish_status();
+  n.log->info("waiting for frames on {}", dds::kTopicFrames);
+  while (!stop) {
+    if (auto msg = n.frames->take(20ms)) {
+      n.handle(std::move(*msg));
+      last_frame = Clock::now();
+    }
+    if (!n.eos) {
+      if (auto eos = n.end_of_stream->take(0ms)) {
+        n.eos = *eos;
+        eos_at = Clock::now();
+        n.log->info("end of stream announced: {} frames, last seq {}", eos->frame_count(),
+                    eos->last_seq());
+      }
+    }
+    const auto now = Clock::now();
+    n.counters.dropped = n.frames->counters().dropped + n.frames->counters().lost;
+    n.counters.missing = n.intake.missing();
+    if (n.eos && n.stream_complete()) break;
+    if (n.eos && now - std::max(*eos_at, last_frame) > seconds_to_ms(n.options.end_grace_s)) {
+      n.log->warn("end of stream: frames up to seq {} announced, last seen {}; not waiting longer",
+                  n.eos->last_seq(),
+                  n.intake.last_seq() ? std::to_string(*n.intake.last_seq()) : std::string("none"));
+      break;
+    }
+    if (n.options.idle_timeout_s > 0.0 && n.counters.received > 0 &&
+        now - last_frame > seconds_to_ms(n.options.idle_timeout_s)) {
+      n.log->warn("no frame for {:.1f} s: stopping", n.options.idle_timeout_s);
+      break;
+    }
+    if (now - last_status > seconds_to_ms(n.options.status_period_s)) {
+      n.publish_status();
+      last_status = now;
+    }
+    if (now - last_report > 2s && n.pipeline) {
+      const double s = std::chrono::duration<double>(now - start).count();
+      n.log->info("frame {}: {} received ({:.1f}/s), {} keyframes, {} rejected, {} missing",
+                  n.intake.last_seq() ? *n.intake.last_seq() : 0, n.counters.received,
+                  n.counters.received / s, n.counters.keyframes_published,
+                  n.intake.rejected_total(), n.intake.missing());
+      last_report = now;
+    }
+  }
+  if (stop) n.log->warn("stop requested: finishing with the frames processed so far");
+  // Frames already taken by DDS but not yet processed are part of the stream.
+  if (!stop) {
+    while (auto msg = n.frames->take(0ms)) n.handle(std::move(*msg));
+  }
+  n.counters.end_of_stream = n.eos.has_value();
+  n.counters.expected_frames = n.eos ? n.eos->frame_count() : 0;
+
+  if (n.pipeline) {
+    ScopedTimer t(n.timings, "final solve");
+    if (Status finished = n.pipeline->finish(); !finished)
+      n.log->warn("final optimization: {}", finished.error());
+    n.publish_graph_if_new(true);
+  }
+  n.publish_status();
+  // Late readers of keyframes and graph must get everything before we leave.
+  if (Status s = n.keyframes->wait_for_acknowledgments(5s); !s)
+    n.log->warn("keyframes not acknowledged by every reader: {}", s.error());
+  if (Status s = n.graph->wait_for_acknowledgments(5s); !s)
+    n.log->warn("graph not acknowledged by every reader: {}", s.error());
+  if (Status s = n.status->wait_for_acknowledgments(2s); !s)
+    n.log->warn("status not acknowledged by every reader: {}", s.error());
+  if (!n.pipeline) return Status::failure("no frame was accepted");
+  return Status::success();
+}
+
+Trajectory SlamNode::trajectory() const {
+  return impl_->pipeline ? impl_->pipeline->trajectory() : Trajectory{};
+}
+SlamNodeCounters SlamNode::counters() const {
+  return impl_->counters;
+}
+ProcessStatusRecord SlamNode::status() const {
+  return impl_->status_record();
+}
+const SlamPipeline* SlamNode::pipeline() const {
+  return impl_->pipeline.get();
+}
+const StageTimings& SlamNode::timings() const {
+  return impl_->timings;
+}
+
+}  // namespace rgbd::slam

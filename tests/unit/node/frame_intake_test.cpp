@@ -1,0 +1,112 @@
+// FrameIntake: every kind of bad frame from the wire is refused and counted
+// by reason; good frames decode exactly.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "common/codecs/encoded_frame.hpp"
+#include "slam_server/dds/frame_intake.hpp"
+
+namespace rgbd::slam {
+namespace {
+
+CameraIntrinsics small_camera() {
+  CameraIntrinsics c;
+  c.width = 64;
+  c.height = 48;
+  c.fx = c.fy = 50.0;
+  c.cx = 31.5;
+  c.cy = 23.5;
+  c.depth_units_per_metre = 5000.0;
+  return c;
+}
+
+codec::EncodedFrame encoded(uint64_t seq) {
+  const CameraIntrinsics camera = small_camera();
+  RgbdFrame frame;
+  frame.sequence = seq;
+  frame.stamp_ns = static_cast<int64_t>(seq) * 33'333'333;
+  frame.color = cv::Mat(camera.height, camera.width, CV_8UC3);
+  frame.depth = cv::Mat(camera.height, camera.width, CV_16UC1);
+  cv::randu(frame.color, 0, 255);
+  cv::randu(frame.depth, 0, 20000);
+  auto e = codec::encode_frame(frame, camera, codec::FrameEncoding{}, "cam");
+  EXPECT_TRUE(e.ok()) << e.error();
+  return *e;
+}
+
+TEST(FrameIntake, AcceptsGoodFramesAndDecodesDepthExactly) {
+  FrameIntake intake;
+  for (uint64_t s = 0; s < 3; ++s) {
+    const codec::EncodedFrame e = encoded(s);
+    auto frame = intake.admit(e, nullptr);
+    ASSERT_TRUE(frame.ok()) << frame.error();
+    auto reference = codec::decode_frame(e);
+    ASSERT_TRUE(reference.ok());
+    EXPECT_EQ(cv::norm(frame->depth, reference->depth, cv::NORM_INF), 0.0);
+  }
+  EXPECT_EQ(intake.accepted(), 3u);
+  EXPECT_EQ(intake.rejected_total(), 0u);
+  EXPECT_EQ(intake.missing(), 0u);
+}
+
+TEST(FrameIntake, RefusesDuplicateAndOutOfOrderSequenceNumbers) {
+  FrameIntake intake;
+  ASSERT_TRUE(intake.admit(encoded(5), nullptr).ok());
+  FrameIntake::Rejection why;
+  EXPECT_FALSE(intake.admit(encoded(5), &why).ok());
+  EXPECT_EQ(why.reason, reject::kDuplicateSeq);
+  EXPECT_FALSE(intake.admit(encoded(3), &why).ok());
+  EXPECT_EQ(why.reason, reject::kOutOfOrderSeq);
+  ASSERT_TRUE(intake.admit(encoded(6), nullptr).ok());
+  EXPECT_EQ(intake.rejected().at(reject::kDuplicateSeq), 1u);
+  EXPECT_EQ(intake.rejected().at(reject::kOutOfOrderSeq), 1u);
+  EXPECT_EQ(intake.accepted(), 2u);
+}
+
+TEST(FrameIntake, CountsSequenceGapsButNotRefusedFramesAsMissing) {
+  FrameIntake intake;
+  ASSERT_TRUE(intake.admit(encoded(0), nullptr).ok());
+  codec::EncodedFrame corrupt = encoded(1);
+  corrupt.color.resize(corrupt.color.size() / 3);
+  EXPECT_FALSE(intake.admit(corrupt, nullptr).ok());
+  ASSERT_TRUE(intake.admit(encoded(2), nullptr).ok());
+  EXPECT_EQ(intake.missing(), 0u);  // frame 1 came, it was refused
+  ASSERT_TRUE(intake.admit(encoded(6), nullptr).ok());
+  EXPECT_EQ(intake.missing(), 3u);  // 3, 4, 5 never came
+}
+
+TEST(FrameIntake, RefusesBadIntrinsicsChangedCameraAndCorruptImages) {
+  FrameIntake intake;
+  FrameIntake::Rejection why;
+  codec::EncodedFrame nan = encoded(0);
+  nan.camera.fx = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(intake.admit(nan, &why).ok());
+  EXPECT_EQ(why.reason, reject::kBadIntrinsics);
+
+  ASSERT_TRUE(intake.admit(encoded(1), nullptr).ok());
+  codec::EncodedFrame other = encoded(2);
+  other.camera.width = 128;  // the bytes are still 64x48
+  EXPECT_FALSE(intake.admit(other, &why).ok());
+  EXPECT_EQ(why.reason, reject::kCameraChanged);
+
+  codec::EncodedFrame bad_color = encoded(3);
+  for (size_t i = 200; i < bad_color.color.size(); ++i) bad_color.color[i] ^= 0x5A;
+  bad_color.color.resize(300);
+  EXPECT_FALSE(intake.admit(bad_color, &why).ok());
+  EXPECT_EQ(why.reason, reject::kCorruptColor);
+
+  codec::EncodedFrame bad_depth = encoded(4);
+  bad_depth.depth.assign(bad_depth.depth.size(), 0xFF);
+  EXPECT_FALSE(intake.admit(bad_depth, &why).ok());
+  EXPECT_EQ(why.reason, reject::kCorruptDepth) << why.detail;
+
+  EXPECT_EQ(intake.rejected_total(), 4u);
+  EXPECT_EQ(intake.accepted(), 1u);
+  EXPECT_TRUE(intake.admit(encoded(5), nullptr).ok());  // keeps going
+}
+
+}  // namespace
+}  // namespace rgbd::slam

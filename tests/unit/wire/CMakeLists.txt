@@ -1,0 +1,1 @@
+rgbd_add_test(wire_messages_test SOURCES messages_test.cpp LIBS rgbd_wire LABELS wire)

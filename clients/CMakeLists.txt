@@ -8,3 +8,18 @@ rgbd_set_warnings(rgbd_trajectory_eval)
 add_executable(slam_eval slam_eval_main.cpp)
 target_link_libraries(slam_eval PRIVATE rgbd_trajectory_eval CLI11::CLI11)
 rgbd_set_warnings(slam_eval)
+
+# rgbd_planner_client: the planners' map-server client (request/reply over
+# DDS with correlation ids and timeouts); callers never see DDS.
+add_library(rgbd_planner_client planner/planner_client.cpp)
+target_include_directories(rgbd_planner_client PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(rgbd_planner_client PUBLIC rgbd_common Eigen3::Eigen
+                                          PRIVATE rgbd_dds rgbd_idl)
+rgbd_set_warnings(rgbd_planner_client)
+
+# map_query: one planner question from the command line.
+add_executable(map_query map_query_main.cpp)
+target_link_libraries(map_query PRIVATE rgbd_planner_client CLI11::CLI11)
+target_compile_definitions(map_query
+  PRIVATE RGBD_DEFAULT_DDS_XML="${PROJECT_SOURCE_DIR}/deploy/dds/one_host.xml")
+rgbd_set_warnings(map_query)

@@ -9,6 +9,7 @@ rgbd_fastddsgen(TARGET rgbd_idl INCLUDE_PREFIX rgbd_msg
     rgbd_frame.idl
     rgbd_slam.idl
     rgbd_status.idl
+    rgbd_map.idl
 )
 
 # The recording format (.proto) lives in its own folder when it arrives.

@@ -13,6 +13,8 @@ inline constexpr const char* kTopicGraph = "slam/graph";                // Optim
 inline constexpr const char* kTopicAgentStatus = "agent/status";        // ProcessStatus
 inline constexpr const char* kTopicSlamStatus = "slam/status";          // ProcessStatus
 inline constexpr const char* kTopicMapStatus = "map/status";            // ProcessStatus
+inline constexpr const char* kTopicMapRequest = "map/request";          // MapRequest
+inline constexpr const char* kTopicMapReply = "map/reply";              // MapReply
 
 // Participant profile names in deploy/dds/*.xml.
 inline constexpr const char* kProfileOneHost = "rgbd_one_host";  // one_host.xml

@@ -99,12 +99,12 @@ TEST_F(DdsTest, ReliableReplayDeliversEveryLargeFrameIntact) {
               static_cast<double>(got * frame_bytes) / 1e6 / seconds);
 }
 
-// Disabled: in one process Fast DDS delivers intraprocess from the writer's
-// thread, and a listener blocked on the full queue made one write time out
-// (frame 7 of 30 lost with max_blocking 10 s). Across processes the same
-// back-pressure works (TwoProcessesExchangeFramesReliably). To be fixed in
-// rgbd_dds before replay relies on a slow in-process consumer.
-TEST_F(DdsTest, DISABLED_ReliableSlowConsumerBlocksWriterInsteadOfLosing) {
+// A consumer slower than the producer, in one process (Fast DDS delivers
+// intraprocess from the writer's thread): nothing is lost and nothing
+// deadlocks. The reliable reader queue is unbounded by design; what bounds
+// memory in a replay is the agent's ack window (rgbd/frame_ack), which the
+// multi-process tests exercise.
+TEST_F(DdsTest, ReliableSlowConsumerLosesNothing) {
   auto a = participant();
   auto b = participant();
   ASSERT_TRUE(a && b);

@@ -1,0 +1,181 @@
+// map_query: asks the map server one question over DDS (through the planner
+// client library) and prints the answer, e.g.
+//   map_query point 1.0 0.2 0.5
+//   map_query elevation -1 -1 1 1 0.05
+//   map_query save /tmp/map.bt
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "clients/planner/planner_client.hpp"
+
+namespace {
+
+using rgbd::planner::PlannerClient;
+
+void print_versions(const rgbd::planner::Versions& v) {
+  std::printf("map version %llu, graph version %llu, resolution %.3f m\n",
+              static_cast<unsigned long long>(v.map), static_cast<unsigned long long>(v.graph),
+              v.resolution);
+}
+
+template <typename T>
+bool check(const rgbd::Result<T>& r) {
+  if (r) return true;
+  std::fprintf(stderr, "map_query: %s\n", r.error().c_str());
+  return false;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  rgbd::planner::ClientOptions options;
+  options.dds_xml = RGBD_DEFAULT_DDS_XML;
+  int64_t timeout_ms = 5000;
+  double wait_s = 10.0;
+  CLI::App app{"map_query: occupancy questions to the map server over DDS"};
+  app.add_option("--domain", options.domain, "DDS domain id")->capture_default_str();
+  app.add_option("--dds-xml", options.dds_xml, "Fast DDS XML profiles")->capture_default_str();
+  app.add_option("--dds-profile", options.dds_profile, "participant profile")
+      ->capture_default_str();
+  app.add_option("--timeout-ms", timeout_ms, "reply timeout")->capture_default_str();
+  app.add_option("--wait", wait_s, "seconds to wait for a map server to appear")
+      ->capture_default_str();
+  app.require_subcommand(1);
+
+  std::vector<double> point_args;
+  auto* point = app.add_subcommand("point", "occupancy of points: X Y Z [X Y Z ...]");
+  point->add_option("xyz", point_args, "coordinates, metres")->required();
+
+  std::vector<double> ray_args;
+  double max_range = 0.0;
+  auto* ray = app.add_subcommand("ray", "first occupied voxel: OX OY OZ DX DY DZ");
+  ray->add_option("origin_direction", ray_args, "origin and direction")->required()->expected(6);
+  ray->add_option("--max-range", max_range, "metres (0: the server's limit)");
+
+  std::vector<double> box_args;
+  bool with_voxels = false;
+  uint32_t max_voxels = 0;
+  auto* box = app.add_subcommand("box", "voxel counts in a box: MINX MINY MINZ MAXX MAXY MAXZ");
+  box->add_option("corners", box_args, "min and max corner")->required()->expected(6);
+  box->add_flag("--voxels", with_voxels, "also print the occupied voxel centres");
+  box->add_option("--max-voxels", max_voxels, "cap on centres (0: the server's)");
+
+  std::vector<double> elevation_args;
+  double zmin = -10.0, zmax = 10.0;
+  auto* elevation =
+      app.add_subcommand("elevation", "2.5-D height grid: MINX MINY MAXX MAXY CELL_SIZE");
+  elevation->add_option("region", elevation_args, "x-y region and cell size")
+      ->required()
+      ->expected(5);
+  elevation->add_option("--zmin", zmin, "lowest height considered")->capture_default_str();
+  elevation->add_option("--zmax", zmax, "highest height considered")->capture_default_str();
+
+  std::string save_path;
+  auto* save = app.add_subcommand("save", "make the server write its map (.bt or .ot) to FILE");
+  save->add_option("file", save_path, "path on the server's machine")->required();
+
+  std::string get_path;
+  auto* get = app.add_subcommand("get", "download the whole map as OctoMap binary into FILE");
+  get->add_option("file", get_path, "local .bt file")->required();
+
+  auto* stats = app.add_subcommand("stats", "map size, versions and counters");
+  CLI11_PARSE(app, argc, argv);
+
+  if (point->parsed() && point_args.size() % 3 != 0) {
+    std::fprintf(stderr, "map_query: point needs X Y Z triples\n");
+    return 2;
+  }
+  options.timeout = std::chrono::milliseconds(timeout_ms);
+  auto client = PlannerClient::connect(options);
+  if (!check(client)) return 1;
+  if (!(*client)->wait_for_server(std::chrono::milliseconds(static_cast<int64_t>(wait_s * 1000)))) {
+    std::fprintf(stderr, "map_query: no map server on domain %u within %.0f s\n", options.domain,
+                 wait_s);
+    return 1;
+  }
+  PlannerClient& c = **client;
+
+  if (point->parsed()) {
+    std::vector<Eigen::Vector3d> points;
+    for (size_t i = 0; i + 2 < point_args.size(); i += 3)
+      points.emplace_back(point_args[i], point_args[i + 1], point_args[i + 2]);
+    auto r = c.occupancy(points);
+    if (!check(r)) return 1;
+    print_versions(r->versions);
+    for (size_t i = 0; i < points.size(); ++i) {
+      std::printf("%.3f %.3f %.3f: %s (p = %.3f)\n", points[i].x(), points[i].y(), points[i].z(),
+                  rgbd::planner::to_string(r->points[i].state), r->points[i].probability);
+    }
+  } else if (ray->parsed()) {
+    auto r = c.cast_ray({ray_args[0], ray_args[1], ray_args[2]},
+                        {ray_args[3], ray_args[4], ray_args[5]}, max_range);
+    if (!check(r)) return 1;
+    print_versions(r->versions);
+    std::printf("%s at %.3f %.3f %.3f, distance %.3f m\n",
+                r->result == rgbd::planner::Occupancy::kOccupied ? "hit"
+                : r->result == rgbd::planner::Occupancy::kFree   ? "no hit (free) up to"
+                                                                 : "unknown space",
+                r->end.x(), r->end.y(), r->end.z(), r->distance);
+  } else if (box->parsed()) {
+    auto r = c.box({box_args[0], box_args[1], box_args[2]}, {box_args[3], box_args[4], box_args[5]},
+                   with_voxels, max_voxels);
+    if (!check(r)) return 1;
+    print_versions(r->versions);
+    std::printf("occupied %llu, free %llu, unknown %llu voxels\n",
+                static_cast<unsigned long long>(r->occupied),
+                static_cast<unsigned long long>(r->free),
+                static_cast<unsigned long long>(r->unknown));
+    for (const auto& v : r->occupied_centres) std::printf("%.3f %.3f %.3f\n", v.x(), v.y(), v.z());
+    if (r->truncated) std::printf("(centres truncated at the cap)\n");
+  } else if (elevation->parsed()) {
+    auto r = c.elevation({elevation_args[0], elevation_args[1], zmin},
+                         {elevation_args[2], elevation_args[3], zmax}, elevation_args[4]);
+    if (!check(r)) return 1;
+    print_versions(r->versions);
+    std::printf(
+        "%u x %u cells of %.3f m, cell (0,0) at %.3f %.3f; rows from min y, '?' unknown, "
+        "'.' no occupied voxel\n",
+        r->cols, r->rows, r->cell_size, r->origin_x, r->origin_y);
+    for (uint32_t row = 0; row < r->rows; ++row) {
+      for (uint32_t col = 0; col < r->cols; ++col) {
+        const size_t i = static_cast<size_t>(row) * r->cols + col;
+        if (r->unknown[i]) {
+          std::printf("      ?");
+        } else if (std::isnan(r->height[i])) {
+          std::printf("      .");
+        } else {
+          std::printf(" %6.3f", r->height[i]);
+        }
+      }
+      std::printf("\n");
+    }
+  } else if (save->parsed()) {
+    auto r = c.save(save_path);
+    if (!check(r)) return 1;
+    std::printf("saved %s\n", r->c_str());
+  } else if (get->parsed()) {
+    auto r = c.full_map();
+    if (!check(r)) return 1;
+    std::ofstream out(get_path, std::ios::binary);
+    out.write(r->data(), static_cast<std::streamsize>(r->size()));
+    if (!out) {
+      std::fprintf(stderr, "map_query: cannot write %s\n", get_path.c_str());
+      return 1;
+    }
+    std::printf("%zu bytes written to %s\n", r->size(), get_path.c_str());
+  } else if (stats->parsed()) {
+    auto r = c.stats();
+    if (!check(r)) return 1;
+    print_versions(r->versions);
+    std::printf("keyframes %llu, nodes %llu, memory %.1f MB, re-integrations %llu\n",
+                static_cast<unsigned long long>(r->keyframes),
+                static_cast<unsigned long long>(r->nodes), r->memory_bytes / 1e6,
+                static_cast<unsigned long long>(r->reintegrations));
+  }
+  return 0;
+}

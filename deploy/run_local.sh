@@ -1,25 +1,34 @@
 #!/usr/bin/env bash
 # The one-command local run: sets up the machine (missing packages only),
-# builds, runs the SLAM server on a dataset and evaluates the trajectory.
+# builds, then runs the pipeline on this host over Fast DDS: slam_server
+# --dds, then sensor_agent replaying the dataset reliably; waits for the end
+# of the stream, stops everything cleanly and evaluates the trajectory.
 #   deploy/run_local.sh [--dataset DIR] [--trajectory OUT.txt] [--config FILE]
-# Without --dataset it renders the synthetic 'desk' scene (with ground truth)
-# and runs on that. ATE/RPE are printed when the folder has groundtruth.txt.
+#                       [--domain N] [--offline]
+# Without --dataset it renders the synthetic 'desk' scene (with ground truth).
+# ATE/RPE are printed when the folder has groundtruth.txt. --offline runs the
+# SLAM server on the folder directly, without DDS. Logs go to out/.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 dataset=""
 trajectory=""
 config="$root/deploy/config/slam_server.yaml"
+domain=${RGBD_DOMAIN:-0}
+offline=0
 
-usage() { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --dataset) dataset=${2:?--dataset needs a folder}; shift 2 ;;
     --trajectory) trajectory=${2:?--trajectory needs a file}; shift 2 ;;
     --config) config=${2:?--config needs a file}; shift 2 ;;
+    --domain) domain=${2:?--domain needs a number}; shift 2 ;;
+    --offline) offline=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run_local: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
 done
+[[ -z "$dataset" || -d "$dataset" ]] || { echo "run_local: no folder '$dataset'" >&2; exit 2; }
 
 bash "$root/deploy/install_deps.sh"
 echo "run_local: building (log: build.log)"
@@ -34,9 +43,43 @@ if [[ -z "$dataset" ]]; then
     "$bin/synth_rgbd" --scene desk --frames 300 --seed 1 --noise 0.001 --out "$dataset"
   fi
 fi
+dataset=$(cd "$dataset" && pwd)
 [[ -n "$trajectory" ]] || trajectory="$out/$(basename "$dataset")_trajectory.txt"
 
-"$bin/slam_server" --dataset "$dataset" --trajectory "$trajectory" --config "$config"
+if [[ $offline == 1 ]]; then
+  "$bin/slam_server" --dataset "$dataset" --trajectory "$trajectory" --config "$config"
+else
+  pids=()
+  cleanup() {
+    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+    wait 2>/dev/null || true
+  }
+  trap cleanup EXIT
+  trap 'echo "run_local: interrupted, stopping the processes"; exit 130' INT TERM
+  dds_xml="$root/deploy/dds/one_host.xml"
+  echo "run_local: slam_server on DDS domain $domain (log: out/slam_server.log)"
+  "$bin/slam_server" --dds --domain "$domain" --dds-xml "$dds_xml" --config "$config" \
+    --trajectory "$trajectory" >"$out/slam_server.log" 2>&1 &
+  server=$!
+  pids+=("$server")
+  echo "run_local: sensor_agent replaying $dataset (log: out/sensor_agent.log)"
+  if ! "$bin/sensor_agent" --source "tum:$dataset" --pace reliable --domain "$domain" \
+    --dds-xml "$dds_xml" >"$out/sensor_agent.log" 2>&1; then
+    tail -20 "$out/sensor_agent.log"
+    echo "run_local: sensor_agent failed" >&2
+    exit 1
+  fi
+  grep -E "^agent_result" "$out/sensor_agent.log" || true
+  # The server ends by itself after the agent's end of stream.
+  if ! wait "$server"; then
+    tail -20 "$out/slam_server.log"
+    echo "run_local: slam_server failed" >&2
+    exit 1
+  fi
+  pids=()
+  grep -E "^DDS:|^throughput|trajectory:" "$out/slam_server.log" || true
+fi
+
 if [[ -f "$dataset/groundtruth.txt" ]]; then
   "$bin/slam_eval" --groundtruth "$dataset/groundtruth.txt" --estimate "$trajectory"
 else

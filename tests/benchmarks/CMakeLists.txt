@@ -6,7 +6,7 @@ set_target_properties(slam_throughput_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECT
                                                            ${PROJECT_BINARY_DIR}/benchmarks)
 rgbd_set_warnings(slam_throughput_benchmark)
 
-foreach(part codecs dds)
+foreach(part codecs dds agent)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

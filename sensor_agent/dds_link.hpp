@@ -1,0 +1,29 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "common/result.hpp"
+#include "sensor_agent/frame_link.hpp"
+
+namespace rgbd::agent {
+
+struct DdsLinkOptions {
+  std::string xml;      // Fast DDS XML profile file
+  std::string profile;  // participant profile in it
+  uint32_t domain = 0;
+  bool replay = true;         // rgbd/frames reliable KEEP_ALL (else best-effort keep-last)
+  bool acks = false;          // subscribe to rgbd/frame_ack (reliable pace)
+  int32_t replay_depth = 16;  // samples a replay writer keeps for a slow reader
+  int32_t live_depth = 2;
+};
+
+// The agent's DDS topics behind FrameLink: rgbd/frames, rgbd/end_of_stream
+// (reliable, transient local, so a late reader still learns the count),
+// agent/status, and for reliable pacing a reader of rgbd/frame_ack. Fast DDS
+// stays out of this header. Fails with the reason when the profile file,
+// the profile or an endpoint cannot be created.
+Result<std::unique_ptr<FrameLink>> create_dds_link(const DdsLinkOptions& options);
+
+}  // namespace rgbd::agent

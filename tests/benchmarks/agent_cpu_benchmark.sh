@@ -102,6 +102,15 @@ for codec in ${codecs}; do
   row "tum, ${codec}" "${line}"
 done
 
+# The Kinect recording through OpenNI2's file device, looped to 300 frames:
+# raw images as a camera delivers them, so this row is the agent's own cost
+# (sharpness, JPEG, zstd, DDS) without the TUM PNG decoding.
+oni="${dataset}/../openni2/test.oni"
+if [[ -f "${oni}" ]]; then
+  line="$(run_once oni --source "oni:${oni}" --loop --max-frames 300)"
+  row "oni (camera), zstd" "${line}"
+fi
+
 # The same frames from a recording: passed through, so only DDS and the file remain.
 "${agent}" --domain "${domain}" --source "tum:${dataset}" --pace max --match-timeout 0 \
   --record "${work}/fr1.rgbdrec" --log-level error > /dev/null 2>&1

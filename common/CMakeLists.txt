@@ -1,6 +1,7 @@
 # rgbd_common: what two or more processes share (camera, frames, poses, TUM
 # I/O, config, logging, timing). No process-specific code, no DDS.
 add_library(rgbd_common
+  allocator_tuning.cpp
   camera.cpp
   config.cpp
   logging.cpp

@@ -15,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/allocator_tuning.hpp"
 #include "common/logging.hpp"
 #include "sensor_agent/agent_config.hpp"
 #include "sensor_agent/agent_runner.hpp"
@@ -54,6 +55,7 @@ int64_t unix_now_ns() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  rgbd::keep_frame_buffers_in_heap();
   using rgbd::agent::AgentConfig;
   CLI::App app{
       "sensor_agent: read RGB-D frames, compress them (JPEG colour, lossless depth) and publish "

@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/allocator_tuning.hpp"
 #include "common/logging.hpp"
 #include "common/sources/prefetching_source.hpp"
 #include "common/sources/synthetic_source.hpp"
@@ -166,6 +167,7 @@ int run_dds(const Options& options, const rgbd::slam::SlamConfig& config) {
 }
 
 int main(int argc, char** argv) {
+  rgbd::keep_frame_buffers_in_heap();
   Options options;
   CLI::App app{
       "slam_server (offline): PUT RGB-D SLAM on a TUM RGB-D folder, or on the synthetic "

@@ -18,7 +18,27 @@ add_dependencies(slam_server_cli_test slam_server slam_eval)
 rgbd_add_test(pipeline_replay_test
   SOURCES pipeline_replay_test.cpp
   LIBS rgbd_common rgbd_trajectory_eval
-  LABELS e2e dds
+  LABELS e2e
   SERIAL)
 target_compile_definitions(pipeline_replay_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_replay_test slam_server sensor_agent)
+
+# The agent and the server on two network namespaces joined by a veth pair,
+# on the LAN profile (UDP only). Needs root (skips otherwise); serial because
+# discovery and the SLAM back-end's timing suffer when the cores are busy.
+# One label only: rgbd_add_test hands a label list to gtest_discover_tests
+# unquoted, so a second label would swallow RUN_SERIAL.
+rgbd_add_test(two_host_netns_test
+  SOURCES two_host_netns_test.cpp
+  LIBS rgbd_common
+  LABELS netns
+  SERIAL)
+target_compile_definitions(two_host_netns_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(two_host_netns_test slam_server sensor_agent)
+
+# deploy/systemd/: systemd-analyze verify and security on the units, and the
+# units' command lines run against this build (see the script's header).
+add_test(NAME systemd_units
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units_test.sh ${PROJECT_SOURCE_DIR}
+          ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(systemd_units PROPERTIES LABELS "deploy" SKIP_RETURN_CODE 77)

@@ -158,6 +158,11 @@ int run_dds(const Options& options, const rgbd::slam::SlamConfig& config) {
                c.end_of_stream ? "received" : "not received",
                static_cast<unsigned long long>(c.expected_frames));
   if (!ran) {
+    // Stopped (systemctl stop, Ctrl-C) before any stream came: nothing to write, not a failure.
+    if (g_stop) {
+      log->warn("stopped before any frame was accepted: no trajectory written");
+      return 0;
+    }
     std::fprintf(stderr, "slam_server: %s\n", ran.error().c_str());
     return 1;
   }

@@ -141,18 +141,12 @@ else
     kill -TERM $server
     wait $server
     rc=$?
-    if [[ $rc -eq 1 ]] && grep -q "no frame was accepted" "$tmp/server.log"; then
-      # slam_server's own choice, not the unit's: stopped before any frame,
-      # it reports a failure, so `systemctl stop` of an idle server leaves
-      # the unit "failed". Noted, not failed here.
-      echo "ok: slam_server started with profile rgbd_lan and stopped on SIGTERM"
-      echo "NOTE: stopped before any frame it exits 1 ('no frame was accepted')"
-    elif [[ $rc -ne 0 ]]; then
+    if [[ $rc -ne 0 ]]; then
       fail "slam_server exited $rc on SIGTERM: $(cat "$tmp/server.log")"
-    elif [[ ! -f "$tmp/state/rgbd/slam/trajectory.txt" ]]; then
-      fail "slam_server wrote no trajectory on SIGTERM: $(cat "$tmp/server.log")"
+    elif ! grep -q "stopped before any frame" "$tmp/server.log"; then
+      fail "slam_server did not say why it wrote no trajectory: $(cat "$tmp/server.log")"
     else
-      echo "ok: slam_server started with profile rgbd_lan, stopped cleanly"
+      echo "ok: slam_server started with profile rgbd_lan, stopped cleanly (idle: exit 0, no trajectory)"
     fi
   fi
 fi

@@ -13,9 +13,13 @@ struct DdsLinkOptions {
   std::string xml;      // Fast DDS XML profile file
   std::string profile;  // participant profile in it
   uint32_t domain = 0;
-  bool replay = true;         // rgbd/frames reliable KEEP_ALL (else best-effort keep-last)
-  bool acks = false;          // subscribe to rgbd/frame_ack (reliable pace)
-  int32_t replay_depth = 16;  // samples a replay writer keeps for a slow reader
+  bool replay = true;  // rgbd/frames reliable KEEP_ALL (else best-effort keep-last)
+  bool acks = false;   // subscribe to rgbd/frame_ack (reliable pace)
+  // Samples a replay writer keeps for a slow reader. Twice the server's
+  // reader history (16): with equal depths Fast DDS 2.9 stalled a write for
+  // the whole max_blocking (10 s) in about half of the fast-consumer runs of
+  // pose_latency_benchmark; with a deeper writer never (0 of 34).
+  int32_t replay_depth = 32;
   int32_t live_depth = 2;
 };
 

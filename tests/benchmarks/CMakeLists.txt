@@ -11,3 +11,16 @@ foreach(part codecs dds agent)
     add_subdirectory(${part})
   endif()
 endforeach()
+
+# pose_latency_benchmark: publish-to-pose latency of a slam_server child
+# process over DDS on one host; runs the server binary of this build.
+add_executable(pose_latency_benchmark pose_latency_benchmark.cpp)
+target_link_libraries(pose_latency_benchmark PRIVATE rgbd_dds rgbd_wire rgbd_idl rgbd_sources
+                                                     rgbd_codecs CLI11::CLI11)
+target_compile_definitions(pose_latency_benchmark
+  PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+          RGBD_SLAM_SERVER_PATH="$<TARGET_FILE:slam_server>")
+set_target_properties(pose_latency_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                        ${PROJECT_BINARY_DIR}/benchmarks)
+add_dependencies(pose_latency_benchmark slam_server)
+rgbd_set_warnings(pose_latency_benchmark)

@@ -31,6 +31,7 @@ endforeach()
 if(NOT RGBD_AGENT_ONLY)
   find_package(Ceres 2.1 REQUIRED)
   add_subdirectory(slam_server)
+  add_subdirectory(map_server)
   add_subdirectory(clients)
 endif()
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The one-command local run: sets up the machine (missing packages only),
-# builds, then runs the pipeline on this host over Fast DDS: slam_server
-# --dds, then sensor_agent replaying the dataset reliably; waits for the end
-# of the stream, stops everything cleanly and evaluates the trajectory.
+# builds, then runs the pipeline on this host over Fast DDS: map_server and
+# slam_server --dds, then sensor_agent replaying the dataset reliably; waits
+# for the end of the stream, stops everything cleanly, writes the trajectory
+# and the map (OUT.bt / OUT.ot beside it) and evaluates the trajectory.
 #   deploy/run_local.sh [--dataset DIR] [--trajectory OUT.txt] [--config FILE]
 #                       [--domain N] [--offline]
 # Without --dataset it renders the synthetic 'desk' scene (with ground truth).
@@ -16,7 +17,7 @@ config="$root/deploy/config/slam_server.yaml"
 domain=${RGBD_DOMAIN:-0}
 offline=0
 
-usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --dataset) dataset=${2:?--dataset needs a folder}; shift 2 ;;
@@ -57,6 +58,13 @@ else
   trap cleanup EXIT
   trap 'echo "run_local: interrupted, stopping the processes"; exit 130' INT TERM
   dds_xml="$root/deploy/dds/one_host.xml"
+  map_file="${trajectory%.txt}_map.bt"
+  echo "run_local: map_server on DDS domain $domain (log: out/map_server.log)"
+  "$bin/map_server" --domain "$domain" --dds-xml "$dds_xml" \
+    --config "$root/deploy/config/map_server.yaml" --map-out "$map_file" \
+    >"$out/map_server.log" 2>&1 &
+  mapper=$!
+  pids+=("$mapper")
   echo "run_local: slam_server on DDS domain $domain (log: out/slam_server.log)"
   "$bin/slam_server" --dds --domain "$domain" --dds-xml "$dds_xml" --config "$config" \
     --trajectory "$trajectory" >"$out/slam_server.log" 2>&1 &
@@ -76,8 +84,18 @@ else
     echo "run_local: slam_server failed" >&2
     exit 1
   fi
-  pids=()
   grep -E "^DDS:|^throughput|trajectory:" "$out/slam_server.log" || true
+  # slam_server left only after the map server acknowledged every keyframe
+  # and the final graph; SIGTERM makes it finish integrating and save.
+  "$bin/map_query" --domain "$domain" --dds-xml "$dds_xml" stats || true
+  kill -TERM "$mapper"
+  if ! wait "$mapper"; then
+    tail -20 "$out/map_server.log"
+    echo "run_local: map_server failed" >&2
+    exit 1
+  fi
+  pids=()
+  grep -E "^map:|map written" "$out/map_server.log" || true
 fi
 
 if [[ -f "$dataset/groundtruth.txt" ]]; then

@@ -24,3 +24,24 @@ set_target_properties(pose_latency_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                                                         ${PROJECT_BINARY_DIR}/benchmarks)
 add_dependencies(pose_latency_benchmark slam_server)
 rgbd_set_warnings(pose_latency_benchmark)
+
+# map_integration_benchmark: keyframe integration and re-integration cost of
+# the map core per resolution on fr1 depth.
+add_executable(map_integration_benchmark map_integration_benchmark.cpp)
+target_link_libraries(map_integration_benchmark PRIVATE rgbd_map_core rgbd_sources CLI11::CLI11)
+target_compile_definitions(map_integration_benchmark PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(map_integration_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                           ${PROJECT_BINARY_DIR}/benchmarks)
+rgbd_set_warnings(map_integration_benchmark)
+
+# map_query_benchmark: planner point-query round trips to a real map_server
+# process (1 and 8 clients), after a real mapping run of fr1_xyz.
+add_executable(map_query_benchmark map_query_benchmark.cpp)
+target_link_libraries(map_query_benchmark PRIVATE rgbd_planner_client CLI11::CLI11)
+target_include_directories(map_query_benchmark PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(map_query_benchmark
+  PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RGBD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+set_target_properties(map_query_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                     ${PROJECT_BINARY_DIR}/benchmarks)
+add_dependencies(map_query_benchmark map_server slam_server sensor_agent)
+rgbd_set_warnings(map_query_benchmark)

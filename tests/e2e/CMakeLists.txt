@@ -42,3 +42,13 @@ add_test(NAME systemd_units
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/systemd_units_test.sh ${PROJECT_SOURCE_DIR}
           ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
 set_tests_properties(systemd_units PROPERTIES LABELS "deploy" SKIP_RETURN_CODE 77)
+
+# agent -> slam_server -> map_server with a planner client, then a restart
+# of the map server from its saved map.
+rgbd_add_test(map_pipeline_test
+  SOURCES map_pipeline_test.cpp
+  LIBS rgbd_planner_client
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(map_pipeline_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(map_pipeline_test slam_server sensor_agent map_server)

@@ -3,8 +3,8 @@
 # machine does not run systemd as PID 1, so nothing here starts a unit):
 #  1. `systemd-analyze verify` on each unit: syntax, unknown keys, specifiers,
 #     dependencies between the units. verify also wants every ExecStart
-#     binary to exist, so /opt/rgbd/bin is pointed at this build's bin/ (and
-#     at a stub for map_server, which does not exist yet). Any output at all
+#     binary to exist, so /opt/rgbd/bin is pointed at this build's bin/.
+#     Any output at all
 #     fails the check, since verify reports unknown keys as warnings.
 #  2. `systemd-analyze security --offline=yes`: the hardening stays at an
 #     exposure of 3.0 or less (0 = locked down, 10 = none).
@@ -30,7 +30,7 @@ if ! command -v systemd-analyze >/dev/null; then
   echo "SKIP: systemd-analyze is not installed"
   exit 77
 fi
-for exe in sensor_agent slam_server; do
+for exe in sensor_agent slam_server map_server; do
   [[ -x "$bin/$exe" ]] || { echo "FAIL: $bin/$exe is not built"; exit 1; }
 done
 
@@ -45,8 +45,7 @@ fail() {
 mkdir -p "$tmp/bin" "$tmp/units" "$tmp/state"
 ln -s "$bin/sensor_agent" "$tmp/bin/sensor_agent"
 ln -s "$bin/slam_server" "$tmp/bin/slam_server"
-printf '#!/bin/sh\nexit 0\n' >"$tmp/bin/map_server"
-chmod +x "$tmp/bin/map_server"
+ln -s "$bin/map_server" "$tmp/bin/map_server"
 for u in "$units"/*.service "$units"/*.target; do
   sed "s#/opt/rgbd/bin/#$tmp/bin/#g" "$u" >"$tmp/units/$(basename "$u")"
 done

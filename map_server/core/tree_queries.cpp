@@ -1,0 +1,283 @@
+#include "map_server/core/tree_queries.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace rgbd::map::detail {
+
+namespace {
+
+constexpr unsigned kTreeDepth = 16;
+
+bool finite(const Eigen::Vector3d& v) {
+  return v.allFinite();
+}
+
+std::string num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+std::string str(const Eigen::Vector3d& v) {
+  std::ostringstream s;
+  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
+}
+
+octomap::point3d to_point(const Eigen::Vector3d& v) {
+  return octomap::point3d(static_cast<float>(v.x()), static_cast<float>(v.y()),
+                          static_cast<float>(v.z()));
+}
+
+Eigen::Vector3d to_vector(const octomap::point3d& p) {
+  return {p.x(), p.y(), p.z()};
+}
+
+// Key of a coordinate, or false outside the tree's extent (about +-32768
+// voxels around the origin).
+bool key_of(const octomap::OcTree& tree, const Eigen::Vector3d& p, octomap::OcTreeKey& key) {
+  return finite(p) && tree.coordToKeyChecked(p.x(), p.y(), p.z(), key);
+}
+
+// Lower edge of voxel key k along one axis.
+double voxel_low(const octomap::OcTree& tree, octomap::key_type k) {
+  return tree.keyToCoord(k) - 0.5 * tree.getResolution();
+}
+
+// The finest-level keys a leaf covers along one axis, clipped to [lo, hi].
+struct KeySpan {
+  unsigned lo = 0;
+  unsigned hi = 0;
+  bool empty() const { return lo > hi; }
+  uint64_t count() const { return empty() ? 0 : uint64_t{hi} - lo + 1; }
+};
+
+KeySpan leaf_span(const octomap::OcTreeKey& index_key, unsigned depth, int axis, unsigned lo,
+                  unsigned hi) {
+  const unsigned size = 1u << (kTreeDepth - depth);
+  KeySpan s;
+  s.lo = std::max<unsigned>(index_key[axis], lo);
+  s.hi = std::min<unsigned>(index_key[axis] + size - 1, hi);
+  return s;
+}
+
+// Key range of [min, max): the voxels whose interior meets the region.
+bool region_keys(const octomap::OcTree& tree, const Eigen::Vector3d& min,
+                 const Eigen::Vector3d& max, octomap::OcTreeKey& kmin, octomap::OcTreeKey& kmax) {
+  // A max on a voxel boundary does not take in the voxel beyond it.
+  const Eigen::Vector3d inner = max - Eigen::Vector3d::Constant(1e-9);
+  return key_of(tree, min, kmin) && key_of(tree, inner.cwiseMax(min), kmax);
+}
+
+}  // namespace
+
+Result<PointsAnswer> query_points(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                  const PointsQuery& query) {
+  using R = Result<PointsAnswer>;
+  if (query.points.empty()) return R::failure("points query: no points");
+  if (query.points.size() > limits.max_points)
+    return R::failure("points query: " + std::to_string(query.points.size()) +
+                      " points, more than the limit of " + std::to_string(limits.max_points));
+  for (size_t i = 0; i < query.points.size(); ++i)
+    if (!finite(query.points[i]))
+      return R::failure("points query: point " + std::to_string(i) + " is not finite");
+  PointsAnswer answer;
+  answer.points.resize(query.points.size());
+  for (size_t i = 0; i < query.points.size(); ++i) {
+    octomap::OcTreeKey key;
+    if (!key_of(tree, query.points[i], key)) continue;  // outside the extent: unknown
+    const octomap::OcTreeNode* node = tree.search(key);
+    if (!node) continue;
+    PointOccupancy& out = answer.points[i];
+    out.probability = static_cast<float>(node->getOccupancy());
+    out.state = tree.isNodeOccupied(node) ? Occupancy::kOccupied : Occupancy::kFree;
+  }
+  return answer;
+}
+
+Result<RayAnswer> cast_ray(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                           const RayQuery& query) {
+  using R = Result<RayAnswer>;
+  if (!finite(query.origin)) return R::failure("ray query: origin is not finite");
+  if (!finite(query.direction) || !(query.direction.norm() > 1e-9))
+    return R::failure("ray query: direction must be finite and non-zero");
+  if (!(std::isfinite(query.max_range_m) && query.max_range_m > 0.0))
+    return R::failure("ray query: max_range_m must be finite and > 0");
+  if (query.max_range_m > limits.max_ray_range_m)
+    return R::failure("ray query: max_range_m " + num(query.max_range_m) +
+                      " exceeds the limit of " + num(limits.max_ray_range_m));
+  const Eigen::Vector3d direction = query.direction.normalized();
+  // castRay walks one voxel past max range; keeping that inside the extent
+  // avoids OctoMap's out-of-bounds warnings and aborts.
+  const Eigen::Vector3d far_end =
+      query.origin + direction * (query.max_range_m + 2.0 * tree.getResolution());
+  octomap::OcTreeKey origin_key, far_key;
+  if (!key_of(tree, query.origin, origin_key) || !key_of(tree, far_end, far_key))
+    return R::failure("ray query: the ray leaves the map's extent");
+
+  RayAnswer answer;
+  if (!query.ignore_unknown && tree.search(origin_key) == nullptr) {
+    answer.outcome = RayOutcome::kUnknown;
+    answer.end = to_vector(tree.keyToCoord(origin_key));
+    answer.distance_m = (answer.end - query.origin).norm();
+    return answer;
+  }
+  octomap::point3d end;
+  const bool hit = tree.castRay(to_point(query.origin), to_point(direction), end,
+                                query.ignore_unknown, query.max_range_m);
+  answer.end = to_vector(end);
+  answer.distance_m = (answer.end - query.origin).norm();
+  if (hit) {
+    answer.outcome = RayOutcome::kHit;
+  } else if (answer.distance_m <= query.max_range_m) {
+    // castRay stops short of max range only at an unknown voxel.
+    answer.outcome = RayOutcome::kUnknown;
+  } else {
+    answer.outcome = RayOutcome::kNoHit;
+    answer.end = query.origin + direction * query.max_range_m;
+    answer.distance_m = query.max_range_m;
+  }
+  return answer;
+}
+
+Result<BoxAnswer> query_box(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                            const BoxQuery& query) {
+  using R = Result<BoxAnswer>;
+  if (!finite(query.min) || !finite(query.max)) return R::failure("box query: corners not finite");
+  if (!(query.max.array() > query.min.array()).all())
+    return R::failure("box query: max " + str(query.max) + " must exceed min " + str(query.min) +
+                      " on every axis");
+  if ((query.max - query.min).maxCoeff() > limits.max_region_extent_m)
+    return R::failure("box query: an edge exceeds the limit of " + num(limits.max_region_extent_m) +
+                      " m");
+  if (query.max_centres > limits.max_box_centres)
+    return R::failure("box query: max_centres " + std::to_string(query.max_centres) +
+                      " exceeds the limit of " + std::to_string(limits.max_box_centres));
+  octomap::OcTreeKey kmin, kmax;
+  if (!region_keys(tree, query.min, query.max, kmin, kmax))
+    return R::failure("box query: the box leaves the map's extent");
+
+  BoxAnswer answer;
+  answer.voxel_size_m = tree.getResolution();
+  uint64_t total = 1;
+  for (int a = 0; a < 3; ++a) total *= uint64_t{kmax[a]} - kmin[a] + 1;
+  const size_t cap = query.want_occupied_centres
+                         ? (query.max_centres ? query.max_centres : limits.max_box_centres)
+                         : 0;
+  // Pruned leaves stand for up to 8^k voxels; count the part inside the box.
+  for (auto it = tree.begin_leafs_bbx(kmin, kmax), end = tree.end_leafs_bbx(); it != end; ++it) {
+    const octomap::OcTreeKey index = it.getIndexKey();
+    const unsigned depth = it.getDepth();
+    KeySpan span[3];
+    uint64_t n = 1;
+    for (int a = 0; a < 3; ++a) {
+      span[a] = leaf_span(index, depth, a, kmin[a], kmax[a]);
+      n *= span[a].count();
+    }
+    if (n == 0) continue;
+    if (!tree.isNodeOccupied(*it)) {
+      answer.free += n;
+      continue;
+    }
+    answer.occupied += n;
+    if (!query.want_occupied_centres || answer.centres_truncated) continue;
+    for (unsigned x = span[0].lo; x <= span[0].hi && !answer.centres_truncated; ++x)
+      for (unsigned y = span[1].lo; y <= span[1].hi && !answer.centres_truncated; ++y)
+        for (unsigned z = span[2].lo; z <= span[2].hi; ++z) {
+          if (answer.occupied_centres.size() >= cap) {
+            answer.centres_truncated = true;
+            break;
+          }
+          answer.occupied_centres.push_back(to_vector(tree.keyToCoord(octomap::OcTreeKey(
+              static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
+              static_cast<octomap::key_type>(z)))));
+        }
+  }
+  answer.unknown = total - answer.occupied - answer.free;
+  return answer;
+}
+
+Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                       const ElevationQuery& query) {
+  using R = Result<ElevationAnswer>;
+  if (!query.min_xy.allFinite() || !query.max_xy.allFinite() || !std::isfinite(query.z_min) ||
+      !std::isfinite(query.z_max))
+    return R::failure("elevation query: region not finite");
+  if (!(query.max_xy.array() > query.min_xy.array()).all() || !(query.z_max > query.z_min))
+    return R::failure("elevation query: max must exceed min on x, y and z");
+  if (!(std::isfinite(query.cell_size_m) && query.cell_size_m > 0.0))
+    return R::failure("elevation query: cell_size_m must be finite and > 0");
+  const Eigen::Vector2d extent = query.max_xy - query.min_xy;
+  if (std::max(extent.maxCoeff(), query.z_max - query.z_min) > limits.max_region_extent_m)
+    return R::failure("elevation query: an edge exceeds the limit of " +
+                      num(limits.max_region_extent_m) + " m");
+  const double cols_d = std::ceil(extent.x() / query.cell_size_m - 1e-9);
+  const double rows_d = std::ceil(extent.y() / query.cell_size_m - 1e-9);
+  if (cols_d * rows_d > static_cast<double>(limits.max_grid_cells)) {
+    std::ostringstream reason;
+    reason << "elevation query: " << cols_d << " x " << rows_d << " cells, more than the limit of "
+           << limits.max_grid_cells;
+    return R::failure(reason.str());
+  }
+
+  ElevationAnswer answer;
+  answer.cols = static_cast<int>(std::max(1.0, cols_d));
+  answer.rows = static_cast<int>(std::max(1.0, rows_d));
+  answer.cell_size_m = query.cell_size_m;
+  answer.origin_xy = query.min_xy;
+  answer.cells.resize(static_cast<size_t>(answer.cols) * answer.rows);
+  const Eigen::Vector3d lo(query.min_xy.x(), query.min_xy.y(), query.z_min);
+  const Eigen::Vector3d hi(query.min_xy.x() + answer.cols * query.cell_size_m,
+                           query.min_xy.y() + answer.rows * query.cell_size_m, query.z_max);
+  octomap::OcTreeKey kmin, kmax;
+  if (!region_keys(tree, lo, hi, kmin, kmax))
+    return R::failure("elevation query: the region leaves the map's extent");
+
+  const double res = tree.getResolution();
+  const auto cell_range = [&](double a, double b, double origin, int n, int& first, int& last) {
+    first = std::max(0, static_cast<int>(std::floor((a - origin) / query.cell_size_m)));
+    last = std::min(n - 1, static_cast<int>(std::ceil((b - origin) / query.cell_size_m)) - 1);
+  };
+  for (auto it = tree.begin_leafs_bbx(kmin, kmax), end = tree.end_leafs_bbx(); it != end; ++it) {
+    const octomap::OcTreeKey index = it.getIndexKey();
+    const unsigned depth = it.getDepth();
+    const KeySpan sx = leaf_span(index, depth, 0, kmin[0], kmax[0]);
+    const KeySpan sy = leaf_span(index, depth, 1, kmin[1], kmax[1]);
+    const KeySpan sz = leaf_span(index, depth, 2, kmin[2], kmax[2]);
+    if (sx.empty() || sy.empty() || sz.empty()) continue;
+    int c0, c1, r0, r1;
+    cell_range(voxel_low(tree, static_cast<octomap::key_type>(sx.lo)),
+               voxel_low(tree, static_cast<octomap::key_type>(sx.hi)) + res, query.min_xy.x(),
+               answer.cols, c0, c1);
+    cell_range(voxel_low(tree, static_cast<octomap::key_type>(sy.lo)),
+               voxel_low(tree, static_cast<octomap::key_type>(sy.hi)) + res, query.min_xy.y(),
+               answer.rows, r0, r1);
+    const bool occupied = tree.isNodeOccupied(*it);
+    const float top =
+        static_cast<float>(voxel_low(tree, static_cast<octomap::key_type>(sz.hi)) + res);
+    for (int r = r0; r <= r1; ++r) {
+      for (int c = c0; c <= c1; ++c) {
+        ElevationCell& cell = answer.cells[static_cast<size_t>(r) * answer.cols + c];
+        if (occupied) {
+          if (cell.state != Occupancy::kOccupied || top > cell.top_z) cell.top_z = top;
+          cell.state = Occupancy::kOccupied;
+        } else if (cell.state == Occupancy::kUnknown) {
+          cell.state = Occupancy::kFree;
+        }
+      }
+    }
+  }
+  return answer;
+}
+
+Result<std::string> serialize_tree(const octomap::OcTree& tree, MapFormat format) {
+  std::ostringstream out(std::ios::out | std::ios::binary);
+  const bool ok = format == MapFormat::kBinary ? tree.writeBinaryConst(out) : tree.write(out);
+  if (!ok || !out) return Result<std::string>::failure("cannot serialize the octree");
+  return out.str();
+}
+
+}  // namespace rgbd::map::detail

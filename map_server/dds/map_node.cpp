@@ -1,0 +1,218 @@
+#include "map_server/dds/map_node.hpp"
+
+#include <chrono>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <utility>
+
+#include "common/dds/frame_messages.hpp"
+#include "common/dds/participant.hpp"
+#include "common/dds/publisher.hpp"
+#include "common/dds/slam_messages.hpp"
+#include "common/dds/subscriber.hpp"
+#include "common/dds/topics.hpp"
+#include "common/logging.hpp"
+#include "map_server/dds/map_service.hpp"
+#include "rgbd_msg/rgbd_mapPubSubTypes.h"
+#include "rgbd_msg/rgbd_slamPubSubTypes.h"
+#include "rgbd_msg/rgbd_statusPubSubTypes.h"
+
+namespace rgbd::map {
+
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+int64_t wall_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+struct MapNode::Impl {
+  using KeyframeSub = dds::Subscriber<rgbd_msg::KeyframePubSubType>;
+  using GraphSub = dds::Subscriber<rgbd_msg::OptimizedGraphPubSubType>;
+  using RequestSub = dds::Subscriber<rgbd_msg::MapRequestPubSubType>;
+  using ReplyPub = dds::Publisher<rgbd_msg::MapReplyPubSubType>;
+  using StatusPub = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
+
+  MapNodeOptions options;
+  OccupancyMap* map = nullptr;
+  std::shared_ptr<spdlog::logger> log = get_logger("map_server.node");
+  std::unique_ptr<dds::Participant> participant;
+  std::unique_ptr<KeyframeSub> keyframes;
+  std::unique_ptr<GraphSub> graphs;
+  std::unique_ptr<RequestSub> requests;
+  std::unique_ptr<ReplyPub> replies;
+  std::unique_ptr<StatusPub> status;
+
+  mutable std::mutex mutex;  // guards counters, refused, service
+  MapNodeCounters counters;
+  std::map<std::string, uint64_t> refused;  // keyframes and graphs, by reason
+  ServiceCounters service;
+
+  void refuse(const std::string& reason, const std::string& detail) {
+    log->warn("{}: {}", reason, detail);
+    std::lock_guard<std::mutex> lock(mutex);
+    ++refused[reason];
+  }
+
+  void on_keyframe(const rgbd_msg::Keyframe& msg) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.keyframes_received;
+    }
+    auto record = dds::from_msg(msg);
+    if (!record) return refuse("bad_keyframe_message", record.error());
+    if (Status s = map->insert_keyframe(*record); !s) return refuse("keyframe_refused", s.error());
+    std::lock_guard<std::mutex> lock(mutex);
+    ++counters.keyframes_queued;
+  }
+
+  void on_graph(const rgbd_msg::OptimizedGraph& msg) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.graphs_received;
+    }
+    auto record = dds::from_msg(msg);
+    if (!record) return refuse("bad_graph_message", record.error());
+    if (Status s = map->apply_graph(*record); !s) return refuse("graph_refused", s.error());
+    std::lock_guard<std::mutex> lock(mutex);
+    ++counters.graphs_queued;
+  }
+
+  void serve_requests(const std::atomic<bool>& stop) {
+    const SaveRules rules{options.map_dir};
+    while (!stop) {
+      auto request = requests->take(50ms);
+      if (!request) continue;
+      ServiceCounters local;
+      rgbd_msg::MapReply reply = answer_request(*map, *request, rules, &local);
+      if (!reply.ok()) {
+        log->info("request {} from {} refused ({}): {}", request->request_id(),
+                  request->client_id(), query_name(request->type()), reply.error());
+      }
+      const Status sent = replies->publish(reply);
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.requests;
+      if (sent) ++counters.replies;
+      if (!reply.ok()) ++counters.requests_refused;
+      service.requests += local.requests;
+      service.answered += local.answered;
+      for (const auto& [k, v] : local.refused) service.refused[k] += v;
+    }
+  }
+
+  ProcessStatusRecord status_record() const {
+    const MapStats stats = map->stats();
+    std::lock_guard<std::mutex> lock(mutex);
+    ProcessStatusRecord s;
+    s.process = "map_server";
+    s.stamp_ns = wall_ns();
+    s.frames_in = counters.keyframes_received;
+    s.frames_out = stats.keyframes_integrated;
+    s.dropped = keyframes->counters().lost;
+    s.rejected = refused;
+    for (const auto& [type, n] : service.refused) s.rejected["request_" + type] += n;
+    return s;
+  }
+
+  void publish_status() {
+    if (Status s = status->publish(dds::to_msg(status_record())); !s)
+      log->warn("status: {}", s.error());
+  }
+};
+
+MapNode::MapNode() : impl_(std::make_unique<Impl>()) {}
+MapNode::~MapNode() = default;
+
+Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, OccupancyMap& map) {
+  using R = Result<std::unique_ptr<MapNode>>;
+  if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
+  if (!(options.status_period_s > 0.0)) return R::failure("status_period_s must be > 0");
+  std::unique_ptr<MapNode> node(new MapNode());
+  Impl& n = *node->impl_;
+  n.options = options;
+  n.map = &map;
+  auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
+  if (!participant) return R::failure(participant.error());
+  n.participant = std::move(participant.value());
+  dds::Participant& p = *n.participant;
+  auto keyframes = Impl::KeyframeSub::create(p, dds::kTopicKeyframes,
+                                             dds::TopicQos::latched(options.keyframe_history));
+  if (!keyframes) return R::failure("keyframes: " + keyframes.error());
+  n.keyframes = std::move(keyframes.value());
+  auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
+  if (!graphs) return R::failure("graph: " + graphs.error());
+  n.graphs = std::move(graphs.value());
+  auto requests = Impl::RequestSub::create(p, dds::kTopicMapRequest, dds::TopicQos::replay(64));
+  if (!requests) return R::failure("requests: " + requests.error());
+  n.requests = std::move(requests.value());
+  auto replies = Impl::ReplyPub::create(p, dds::kTopicMapReply, dds::TopicQos::replay(64));
+  if (!replies) return R::failure("replies: " + replies.error());
+  n.replies = std::move(replies.value());
+  auto status = Impl::StatusPub::create(p, dds::kTopicMapStatus, dds::TopicQos::status());
+  if (!status) return R::failure("status: " + status.error());
+  n.status = std::move(status.value());
+  n.log->info("on DDS domain {} (profile {})", options.domain, options.dds_profile);
+  return R(std::move(node));
+}
+
+void MapNode::run(const std::atomic<bool>& stop) {
+  Impl& n = *impl_;
+  std::thread request_thread([&] { n.serve_requests(stop); });
+  auto last_status = Clock::now();
+  auto last_report = Clock::now();
+  n.publish_status();
+  while (!stop) {
+    bool busy = false;
+    if (auto kf = n.keyframes->take(10ms)) {
+      n.on_keyframe(*kf);
+      busy = true;
+    }
+    // Only the newest graph matters; the map coalesces queued ones too.
+    std::optional<rgbd_msg::OptimizedGraph> newest;
+    while (auto g = n.graphs->take(0ms)) newest = std::move(g);
+    if (newest) {
+      n.on_graph(*newest);
+      busy = true;
+    }
+    const auto now = Clock::now();
+    if (now - last_status > std::chrono::duration<double>(n.options.status_period_s)) {
+      n.publish_status();
+      last_status = now;
+    }
+    if (busy && now - last_report > 5s) {
+      const MapStats s = n.map->stats();
+      n.log->info(
+          "map version {} (graph {}): {} keyframes, {} nodes, {:.1f} MB, {} queued, "
+          "{} re-integrations",
+          s.version.map_version, s.version.graph_version, s.keyframes, s.tree_nodes,
+          s.tree_memory_bytes / 1e6, s.queued, s.reintegrations_completed);
+      last_report = now;
+    }
+  }
+  request_thread.join();
+  // What DDS delivered before the stop belongs in the map that is saved next.
+  while (auto kf = n.keyframes->take(0ms)) n.on_keyframe(*kf);
+  std::optional<rgbd_msg::OptimizedGraph> newest;
+  while (auto g = n.graphs->take(0ms)) newest = std::move(g);
+  if (newest) n.on_graph(*newest);
+  n.publish_status();
+  (void)n.status->wait_for_acknowledgments(1s);
+}
+
+MapNodeCounters MapNode::counters() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->counters;
+}
+
+ProcessStatusRecord MapNode::status() const {
+  return impl_->status_record();
+}
+
+}  // namespace rgbd::map

@@ -1,0 +1,34 @@
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "map_server/core/occupancy_map.hpp"
+#include "rgbd_msg/rgbd_map.h"
+
+namespace rgbd::map {
+
+// Where SAVE requests may write: file names only, inside this folder, so a
+// remote client cannot make the server write anywhere else on its disk.
+struct SaveRules {
+  std::string map_dir;  // "" = SAVE refused
+};
+
+struct ServiceCounters {
+  uint64_t requests = 0;
+  uint64_t answered = 0;
+  std::map<std::string, uint64_t> refused;  // by request type, e.g. "box"
+};
+
+// Answers one planner request from the map: the DDS-free heart of the map
+// service (the node only moves samples). Never throws; anything wrong with
+// the request (NaN, inverted or huge regions, unknown type, a SAVE path
+// outside map_dir) gives ok == false with the reason. The reply carries the
+// request's correlation ids and the map and graph versions it reflects.
+rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRequest& request,
+                                  const SaveRules& save_rules, ServiceCounters* counters);
+
+const char* query_name(rgbd_msg::MapQueryType type);
+
+}  // namespace rgbd::map

@@ -1,0 +1,168 @@
+// map_query_benchmark: point-query round trips over DDS to a real map_server
+// process, with 1 and with 8 planner clients querying at once. It first
+// builds the map the way a user does: sensor_agent replays fr1_xyz to
+// slam_server --dds, which feeds map_server; then the planners ask.
+//   build/benchmarks/map_query_benchmark [--queries N] [--points P] [--clients "1 8"]
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "clients/planner/planner_client.hpp"
+#include "tests/process_util.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+const std::string kBin = RGBD_BIN_DIR;
+const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
+  return v[i];
+}
+
+struct ClientRun {
+  std::vector<double> ms;
+  uint64_t errors = 0;
+  uint64_t wrong = 0;  // answers not matching the request (size, correlation)
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int queries = 2000;
+  int points = 1;
+  std::vector<int> client_counts = {1, 8};
+  uint32_t domain = 240;
+  std::string dataset = std::string(RGBD_SOURCE_DIR) + "/../shared/data/rgbd_dataset_freiburg1_xyz";
+  CLI::App app{"map_query_benchmark: point-query round trips to map_server over DDS"};
+  app.add_option("--queries", queries, "queries per client")->capture_default_str();
+  app.add_option("--points", points, "points per query")->capture_default_str();
+  app.add_option("--clients", client_counts, "client counts to run")->capture_default_str();
+  app.add_option("--domain", domain, "DDS domain id")->capture_default_str();
+  app.add_option("--dataset", dataset, "TUM folder the map is built from")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  const fs::path dir = fs::temp_directory_path() / ("map_query_bench_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string d = std::to_string(domain);
+  rgbd::test::ChildProcess mapper({kBin + "/map_server", "--domain", d, "--dds-xml", kXml,
+                                   "--map-out", (dir / "map.bt").string()},
+                                  (dir / "map.log").string());
+  {
+    rgbd::test::ChildProcess server({kBin + "/slam_server", "--dds", "--domain", d, "--dds-xml",
+                                     kXml, "--trajectory", (dir / "trajectory.txt").string()},
+                                    (dir / "server.log").string());
+    rgbd::test::ChildProcess agent({kBin + "/sensor_agent", "--source", "tum:" + dataset, "--pace",
+                                    "reliable", "--domain", d, "--dds-xml", kXml},
+                                   (dir / "agent.log").string());
+    if (agent.wait(600s) != 0 || server.wait(120s) != 0) {
+      std::fprintf(stderr, "map_query_benchmark: the mapping run failed:\n%s\n%s\n",
+                   agent.output().c_str(), server.output().c_str());
+      return 1;
+    }
+  }
+  rgbd::planner::ClientOptions options;
+  options.dds_xml = kXml;
+  options.domain = domain;
+  options.timeout = 2s;
+  auto probe = rgbd::planner::PlannerClient::connect(options);
+  if (!probe || !(*probe)->wait_for_server(30s)) {
+    std::fprintf(stderr, "map_query_benchmark: no map server\n");
+    return 1;
+  }
+  auto stats = (*probe)->stats();
+  for (int i = 0; i < 200 && stats && stats->versions.graph == 0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    stats = (*probe)->stats();
+  }
+  if (!stats) {
+    std::fprintf(stderr, "map_query_benchmark: %s\n", stats.error().c_str());
+    return 1;
+  }
+  std::printf(
+      "map after fr1_xyz: %llu keyframes, %llu nodes, %.1f MB (tree + kept clouds), "
+      "map version %llu, graph version %llu, resolution %.3f m\n",
+      static_cast<unsigned long long>(stats->keyframes),
+      static_cast<unsigned long long>(stats->nodes), stats->memory_bytes / 1e6,
+      static_cast<unsigned long long>(stats->versions.map),
+      static_cast<unsigned long long>(stats->versions.graph), stats->versions.resolution);
+  std::printf("%d queries per client, %d point(s) per query, in the map's box around the scene\n",
+              queries, points);
+  std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s\n", "clients", "p50 ms", "p90 ms", "p99 ms",
+              "max ms", "mean ms", "queries/s", "errors", "wrong");
+
+  for (int count : client_counts) {
+    std::vector<std::unique_ptr<rgbd::planner::PlannerClient>> clients;
+    for (int c = 0; c < count; ++c) {
+      options.client_id = "bench-" + std::to_string(c);
+      auto client = rgbd::planner::PlannerClient::connect(options);
+      if (!client || !(*client)->wait_for_server(30s)) {
+        std::fprintf(stderr, "map_query_benchmark: client %d did not connect\n", c);
+        return 1;
+      }
+      clients.push_back(std::move(*client));
+    }
+    std::vector<ClientRun> runs(static_cast<size_t>(count));
+    std::vector<std::thread> threads;
+    const auto start = Clock::now();
+    for (int c = 0; c < count; ++c) {
+      threads.emplace_back([&, c] {
+        std::mt19937 rng(static_cast<uint32_t>(c + 1));
+        std::uniform_real_distribution<double> xy(-1.0, 1.0), z(0.0, 2.5);
+        ClientRun& run = runs[static_cast<size_t>(c)];
+        run.ms.reserve(static_cast<size_t>(queries));
+        for (int q = 0; q < queries; ++q) {
+          std::vector<Eigen::Vector3d> batch;
+          for (int p = 0; p < points; ++p) batch.emplace_back(xy(rng), xy(rng), z(rng));
+          const auto t0 = Clock::now();
+          auto answer = clients[static_cast<size_t>(c)]->occupancy(batch);
+          run.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+          if (!answer) {
+            ++run.errors;
+          } else if (answer->points.size() != batch.size()) {
+            ++run.wrong;
+          }
+        }
+      });
+    }
+    for (auto& t : threads) t.join();
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    std::vector<double> all;
+    uint64_t errors = 0, wrong = 0;
+    double sum = 0.0;
+    for (const auto& r : runs) {
+      all.insert(all.end(), r.ms.begin(), r.ms.end());
+      errors += r.errors;
+      wrong += r.wrong;
+    }
+    for (double v : all) sum += v;
+    std::printf("%8d %9.3f %9.3f %9.3f %9.3f %9.3f %10.0f %7llu %7llu\n", count,
+                percentile(all, 0.50), percentile(all, 0.90), percentile(all, 0.99),
+                percentile(all, 1.0), sum / static_cast<double>(all.size()),
+                static_cast<double>(all.size()) / seconds, static_cast<unsigned long long>(errors),
+                static_cast<unsigned long long>(wrong));
+  }
+  mapper.signal(SIGTERM);
+  mapper.wait(120s);
+  fs::remove_all(dir);
+  if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) std::fprintf(stderr, "shm clean\n");
+  return 0;
+}

@@ -1,0 +1,162 @@
+// The whole chain as real processes on a private domain: sensor_agent ->
+// slam_server --dds -> map_server, with a planner asking questions through
+// the planner client library; then the map server is restarted from its
+// saved map.
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <thread>
+
+#include "clients/planner/planner_client.hpp"
+#include "tests/process_util.hpp"
+#include "tests/test_data.hpp"
+
+namespace rgbd {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using planner::Occupancy;
+
+const std::string kBin = RGBD_BIN_DIR;
+const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
+const std::string kFr1 = "rgbd_dataset_freiburg1_xyz";
+
+class MapPipeline : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("map_pipeline_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    domain_ = 231;  // this test's own (the others draw from 1..230)
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) std::fprintf(stderr, "shm clean\n");
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::unique_ptr<planner::PlannerClient> client() {
+    planner::ClientOptions o;
+    o.dds_xml = kXml;
+    o.domain = domain_;
+    o.timeout = 5s;
+    auto c = planner::PlannerClient::connect(o);
+    EXPECT_TRUE(c.ok()) << c.error();
+    return c.ok() ? std::move(c.value()) : nullptr;
+  }
+  std::vector<std::string> map_server_args(const std::vector<std::string>& extra) const {
+    std::vector<std::string> a = {kBin + "/map_server", "--domain", std::to_string(domain_),
+                                  "--dds-xml", kXml};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  fs::path dir_;
+  uint32_t domain_ = 0;
+};
+
+TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
+  RGBD_REQUIRE_DATA(kFr1);
+  const std::string d = std::to_string(domain_);
+  test::ChildProcess mapper(map_server_args({"--map-out", path("map.bt")}), path("map.log"));
+  test::ChildProcess server({kBin + "/slam_server", "--dds", "--domain", d, "--dds-xml", kXml,
+                             "--trajectory", path("trajectory.txt")},
+                            path("server.log"));
+  test::ChildProcess agent(
+      {kBin + "/sensor_agent", "--source", "tum:" + test::data_path(kFr1), "--pace", "reliable",
+       "--max-frames", "100", "--domain", d, "--dds-xml", kXml},
+      path("agent.log"));
+  auto planner = client();
+  ASSERT_TRUE(planner);
+  ASSERT_TRUE(planner->wait_for_server(30s)) << mapper.output();
+  // Queries are answered while the map is being built.
+  auto early = planner->stats();
+  ASSERT_TRUE(early.ok()) << early.error();
+
+  ASSERT_EQ(agent.wait(300s), 0) << agent.output();
+  ASSERT_EQ(server.wait(120s), 0) << server.output();
+  // slam_server leaves only after every reader acknowledged keyframes and
+  // graph; the map then settles once its worker has integrated them.
+  auto stats = planner->stats();
+  for (int i = 0; i < 100 && stats.ok() && stats->versions.graph == 0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    stats = planner->stats();
+  }
+  ASSERT_TRUE(stats.ok()) << stats.error();
+  EXPECT_GE(stats->keyframes, 5u);
+  EXPECT_GT(stats->nodes, 1000u);
+  EXPECT_GT(stats->versions.graph, 0u);
+
+  // The scene is about a metre in front of the first camera (z forward):
+  // near the camera is free, a ray straight ahead hits the scene.
+  auto ray = planner->cast_ray({0, 0, 0}, {0, 0, 1}, 4.0);
+  ASSERT_TRUE(ray.ok()) << ray.error();
+  EXPECT_EQ(ray->result, Occupancy::kOccupied);
+  EXPECT_GT(ray->distance, 0.4);
+  EXPECT_LT(ray->distance, 3.0);
+  auto box = planner->box({-1.5, -1.5, 0.0}, {1.5, 1.5, 3.0}, true, 50);
+  ASSERT_TRUE(box.ok()) << box.error();
+  EXPECT_GT(box->occupied, 100u);
+  EXPECT_GT(box->free, 1000u);
+  ASSERT_EQ(box->occupied_centres.size(), 50u);
+  EXPECT_TRUE(box->truncated);
+  const Eigen::Vector3d occupied = box->occupied_centres.front();
+  const Eigen::Vector3d free_point(0.0, 0.0, 0.3 * ray->distance);
+  auto points = planner->occupancy({occupied, free_point, {40.0, 40.0, 40.0}});
+  ASSERT_TRUE(points.ok()) << points.error();
+  EXPECT_EQ(points->points[0].state, Occupancy::kOccupied);
+  EXPECT_EQ(points->points[1].state, Occupancy::kFree);
+  EXPECT_EQ(points->points[2].state, Occupancy::kUnknown);
+  auto grid = planner->elevation({-1.0, -1.0, -1.0}, {1.0, 1.0, 3.0}, 0.1);
+  ASSERT_TRUE(grid.ok()) << grid.error();
+  EXPECT_EQ(grid->cols, 20u);
+  EXPECT_EQ(grid->rows, 20u);
+  auto bytes = planner->full_map();
+  ASSERT_TRUE(bytes.ok()) << bytes.error();
+  EXPECT_GT(bytes->size(), 1000u);
+
+  // Bad requests get an error reply, and the server goes on answering.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(planner->occupancy({{nan, 0, 0}}).ok());
+  EXPECT_FALSE(planner->box({1, 1, 1}, {0, 0, 0}).ok());
+  EXPECT_FALSE(planner->elevation({-1e4, -1e4, 0}, {1e4, 1e4, 1}, 0.01).ok());
+  EXPECT_FALSE(planner->cast_ray({0, 0, 0}, {0, 0, 0}).ok());
+  auto escape = planner->save("../escape.bt");
+  ASSERT_FALSE(escape.ok());
+  EXPECT_NE(escape.error().find("file name"), std::string::npos) << escape.error();
+  auto saved = planner->save("on_request.bt");
+  ASSERT_TRUE(saved.ok()) << saved.error();
+  EXPECT_TRUE(fs::exists(path("on_request.bt")));
+  EXPECT_GE(planner->counters().errors, 5u);
+  EXPECT_EQ(planner->counters().timeouts, 0u);
+
+  mapper.signal(SIGTERM);
+  ASSERT_EQ(mapper.wait(120s), 0) << mapper.output();
+  ASSERT_TRUE(fs::exists(path("map.bt")));
+  ASSERT_TRUE(fs::exists(path("map.ot")));
+  // OctoMap's own tools read what we wrote.
+  const std::string convert =
+      "convert_octree " + path("map.bt") + " " + path("converted.ot") + " >/dev/null 2>&1";
+  EXPECT_EQ(std::system(convert.c_str()), 0);
+
+  // A restarted map server resumes from the saved map.
+  test::ChildProcess resumed(map_server_args({"--load", path("map.ot")}), path("resumed.log"));
+  auto second = client();
+  ASSERT_TRUE(second && second->wait_for_server(30s)) << resumed.output();
+  auto again = second->occupancy({occupied, free_point});
+  ASSERT_TRUE(again.ok()) << again.error();
+  EXPECT_EQ(again->points[0].state, Occupancy::kOccupied);
+  EXPECT_EQ(again->points[1].state, Occupancy::kFree);
+  resumed.signal(SIGTERM);
+  EXPECT_EQ(resumed.wait(60s), 0) << resumed.output();
+}
+
+}  // namespace
+}  // namespace rgbd

@@ -1,0 +1,240 @@
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "map_test_scene.hpp"
+
+namespace rgbd::map {
+namespace {
+
+using test::desk_scene;
+using test::map_with;
+using test::test_config;
+
+// One map of the desk scene for every query test (read-only).
+const OccupancyMap& desk_map() {
+  static const std::unique_ptr<OccupancyMap> map = map_with(4, test_config());
+  return *map;
+}
+
+TEST(MapQueries, RayAlongTheOpticalAxisHitsTheSurfaceAtItsDepth) {
+  const auto& scene = desk_scene();
+  const Pose& T = scene.keyframes[0].T_world_cam;
+  const RgbdFrame& f = scene.frames[0];
+  const int u = f.depth.cols / 2, v = f.depth.rows / 2;
+  const double depth = f.depth.at<uint16_t>(v, u) / f.depth_units_per_metre;
+  ASSERT_GT(depth, 0.5);
+  RayQuery q;
+  q.origin = T.translation();
+  q.direction = T.linear() * scene.camera.backproject(u, v, 1.0);
+  q.max_range_m = 4.0;
+  auto hit = desk_map().cast_ray(q);
+  ASSERT_TRUE(hit.ok()) << hit.error();
+  EXPECT_EQ(hit->outcome, RayOutcome::kHit);
+  const double range = scene.camera.backproject(u, v, depth).norm();
+  EXPECT_NEAR(hit->distance_m, range, 0.1);
+  EXPECT_EQ(hit->version.map_version, 4u);
+
+  // Short of the surface: free all the way.
+  q.max_range_m = range - 0.3;
+  auto short_ray = desk_map().cast_ray(q);
+  ASSERT_TRUE(short_ray.ok());
+  EXPECT_EQ(short_ray->outcome, RayOutcome::kNoHit);
+  EXPECT_NEAR(short_ray->distance_m, q.max_range_m, 1e-9);
+
+  // Straight up: the ceiling was never in view, the ray runs into unknown
+  // space; ignoring unknown voxels it finds nothing within 1 m.
+  q.direction = Eigen::Vector3d::UnitZ();
+  q.max_range_m = 1.0;
+  auto up = desk_map().cast_ray(q);
+  ASSERT_TRUE(up.ok());
+  EXPECT_EQ(up->outcome, RayOutcome::kUnknown);
+  q.ignore_unknown = true;
+  auto up_ignoring = desk_map().cast_ray(q);
+  ASSERT_TRUE(up_ignoring.ok());
+  EXPECT_EQ(up_ignoring->outcome, RayOutcome::kNoHit);
+
+  // From inside unknown space (under the desk).
+  RayQuery hidden;
+  hidden.origin = {0.0, 1.3, 0.3};
+  hidden.direction = {0, 1, 0};
+  auto from_hidden = desk_map().cast_ray(hidden);
+  ASSERT_TRUE(from_hidden.ok());
+  EXPECT_EQ(from_hidden->outcome, RayOutcome::kUnknown);
+}
+
+TEST(MapQueries, BoxCountsEveryVoxelOnceAndCapsTheCentres) {
+  BoxQuery desk_top;  // a slab through the desk top in front of the boxes
+  desk_top.min = {-0.75, 0.72, 0.66};
+  desk_top.max = {-0.55, 0.92, 0.76};
+  desk_top.want_occupied_centres = true;
+  auto a = desk_map().query_box(desk_top);
+  ASSERT_TRUE(a.ok()) << a.error();
+  EXPECT_EQ(a->voxel_size_m, 0.05);
+  // 0.2 x 0.2 x 0.1 m in 5 cm voxels, aligned to the grid: 4 x 4 x 2 voxels
+  // (or one more per axis where an edge falls inside a voxel).
+  const uint64_t total = a->occupied + a->free + a->unknown;
+  EXPECT_GE(total, 32u);
+  EXPECT_LE(total, 5u * 5u * 3u);
+  EXPECT_GE(a->occupied, 12u);
+  EXPECT_EQ(a->occupied_centres.size(), a->occupied);
+  EXPECT_FALSE(a->centres_truncated);
+  for (const auto& c : a->occupied_centres) {  // voxels meeting the box
+    EXPECT_GE(c.z(), 0.66 - 0.025);
+    EXPECT_LE(c.z(), 0.76 + 0.025);
+  }
+  desk_top.max_centres = 5;
+  auto capped = desk_map().query_box(desk_top);
+  ASSERT_TRUE(capped.ok());
+  EXPECT_EQ(capped->occupied_centres.size(), 5u);
+  EXPECT_TRUE(capped->centres_truncated);
+  EXPECT_EQ(capped->occupied, a->occupied);
+
+  BoxQuery room;  // the whole room: pruned leaves count as all their voxels
+  room.min = {-2.5, -2.0, 0.0};
+  room.max = {2.5, 2.8, 2.6};
+  auto r = desk_map().query_box(room);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->occupied + r->free + r->unknown, 100u * 96u * 52u);
+  EXPECT_GT(r->free, 10 * r->occupied);
+  EXPECT_GT(r->unknown, 0u);
+
+  BoxQuery under;  // just under the desk top at its back: never seen
+  under.min = {-0.3, 1.3, 0.5};
+  under.max = {0.3, 1.4, 0.65};
+  auto u = desk_map().query_box(under);
+  ASSERT_TRUE(u.ok());
+  EXPECT_EQ(u->occupied + u->free, 0u);
+}
+
+TEST(MapQueries, ElevationGridShowsTheDeskTopAndFlagsUnknownCells) {
+  ElevationQuery q;
+  q.min_xy = {-0.75, 0.75};
+  q.max_xy = {-0.55, 0.9};
+  q.cell_size_m = 0.05;
+  q.z_min = 0.0;
+  q.z_max = 1.2;
+  auto grid = desk_map().elevation_grid(q);
+  ASSERT_TRUE(grid.ok()) << grid.error();
+  EXPECT_EQ(grid->cols, 4);
+  EXPECT_EQ(grid->rows, 3);
+  ASSERT_EQ(grid->cells.size(), 12u);
+  for (const ElevationCell& c : grid->cells) {
+    ASSERT_EQ(c.state, Occupancy::kOccupied);
+    // The desk top is at 0.74 m: the top face of its voxel is 0.75.
+    EXPECT_NEAR(c.top_z, 0.75, 1e-6);
+  }
+
+  // A strip from in front of the desk over it, past the back wall. The
+  // cameras see the floor only under the desk (through its open front; the
+  // desk top above it is in a box's shadow), and nothing behind the wall.
+  q.min_xy = {-0.6, 0.3};
+  q.max_xy = {-0.5, 3.3};
+  q.cell_size_m = 0.1;
+  q.z_min = -0.2;  // the floor's voxels may lie just below z = 0
+  auto strip = desk_map().elevation_grid(q);
+  ASSERT_TRUE(strip.ok());
+  EXPECT_EQ(strip->cols, 1);
+  EXPECT_EQ(strip->rows, 30);
+  EXPECT_EQ(strip->cells.back().state, Occupancy::kUnknown);  // y 3.2-3.3, behind the wall
+  const ElevationCell& floor = strip->cells[10];              // y 1.3-1.4, under the desk
+  ASSERT_EQ(floor.state, Occupancy::kOccupied);
+  EXPECT_NEAR(floor.top_z, 0.025, 0.025 + 1e-6);  // 0 or 0.05
+  const ElevationCell& top = strip->cells[4];     // y 0.7-0.8, on the desk
+  ASSERT_EQ(top.state, Occupancy::kOccupied);
+  EXPECT_NEAR(top.top_z, 0.75, 1e-6);
+}
+
+TEST(MapQueries, WholeMapBytesAreOctoMapFiles) {
+  auto bt = desk_map().map_bytes(MapFormat::kBinary);
+  auto ot = desk_map().map_bytes(MapFormat::kFull);
+  ASSERT_TRUE(bt.ok() && ot.ok());
+  EXPECT_EQ(bt->version.map_version, 4u);
+  const std::string header(bt->bytes.begin(), bt->bytes.begin() + 25);
+  EXPECT_EQ(header, "# Octomap OcTree binary f");
+  EXPECT_LT(bt->bytes.size(), ot->bytes.size());
+}
+
+TEST(MapQueries, BadRequestsGetAReasonNeverACrash) {
+  const OccupancyMap& map = desk_map();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto expect_error = [](const auto& result, const char* what) {
+    ASSERT_FALSE(result.ok()) << what;
+    EXPECT_FALSE(result.error().empty()) << what;
+  };
+
+  PointsQuery points;
+  expect_error(map.query_points(points), "no points");
+  points.points = {{0, 0, 0}, {nan, 0, 0}};
+  expect_error(map.query_points(points), "NaN point");
+  points.points = {{0, inf, 0}};
+  expect_error(map.query_points(points), "inf point");
+  points.points.assign(map.config().limits.max_points + 1, Eigen::Vector3d::Zero());
+  expect_error(map.query_points(points), "too many points");
+
+  RayQuery ray;
+  ray.direction = Eigen::Vector3d::Zero();
+  expect_error(map.cast_ray(ray), "zero direction");
+  ray.direction = {1, 0, 0};
+  ray.origin = {nan, 0, 0};
+  expect_error(map.cast_ray(ray), "NaN origin");
+  ray.origin = {0, 0, 1};
+  ray.max_range_m = -1.0;
+  expect_error(map.cast_ray(ray), "negative range");
+  ray.max_range_m = inf;
+  expect_error(map.cast_ray(ray), "infinite range");
+  ray.max_range_m = map.config().limits.max_ray_range_m * 2;
+  expect_error(map.cast_ray(ray), "range over the limit");
+  ray.max_range_m = 5.0;
+  ray.origin = {1637.0, 0, 0};
+  expect_error(map.cast_ray(ray), "ray leaving the extent");
+
+  BoxQuery box;
+  box.min = {1, 1, 1};
+  box.max = {0, 2, 2};
+  expect_error(map.query_box(box), "inverted box");
+  box.max = {1, 2, 2};
+  expect_error(map.query_box(box), "flat box");
+  box.max = {2, 2, nan};
+  expect_error(map.query_box(box), "NaN box");
+  box.min = {-100, -100, -100};
+  box.max = {100, 100, 100};
+  expect_error(map.query_box(box), "huge box");
+  box.min = {1630, 0, 0};
+  box.max = {1640, 1, 1};
+  expect_error(map.query_box(box), "box outside the extent");
+  box.min = {0, 0, 0};
+  box.max = {1, 1, 1};
+  box.max_centres = map.config().limits.max_box_centres + 1;
+  expect_error(map.query_box(box), "centre cap over the limit");
+
+  ElevationQuery grid;
+  grid.min_xy = {0, 0};
+  grid.max_xy = {1, 1};
+  grid.cell_size_m = 0.0;
+  expect_error(map.elevation_grid(grid), "zero cell");
+  grid.cell_size_m = -0.1;
+  expect_error(map.elevation_grid(grid), "negative cell");
+  grid.cell_size_m = nan;
+  expect_error(map.elevation_grid(grid), "NaN cell");
+  grid.cell_size_m = 1e-5;
+  expect_error(map.elevation_grid(grid), "too many cells");
+  grid.cell_size_m = 0.1;
+  grid.max_xy = {-1, 1};
+  expect_error(map.elevation_grid(grid), "inverted grid");
+  grid.max_xy = {1, 1};
+  grid.z_max = grid.z_min;
+  expect_error(map.elevation_grid(grid), "empty z range");
+  grid.z_max = 3.0;
+  grid.max_xy = {1000, 1};
+  expect_error(map.elevation_grid(grid), "huge grid");
+
+  // The map still answers.
+  points.points = {{0, 0.5, 1.0}};
+  EXPECT_TRUE(map.query_points(points).ok());
+}
+
+}  // namespace
+}  // namespace rgbd::map

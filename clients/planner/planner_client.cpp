@@ -158,11 +158,11 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
   if (!participant) return R::failure(participant.error());
   c.participant = std::move(participant.value());
   auto requests =
-      Impl::RequestPub::create(*c.participant, dds::kTopicMapRequest, dds::TopicQos::replay(64));
+      Impl::RequestPub::create(*c.participant, dds::kTopicMapRequest, dds::TopicQos::service());
   if (!requests) return R::failure(requests.error());
   c.requests = std::move(requests.value());
   auto replies =
-      Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::replay(64));
+      Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service());
   if (!replies) return R::failure(replies.error());
   c.replies = std::move(replies.value());
   c.dispatcher = std::thread([&c] { c.dispatch(); });

@@ -53,6 +53,16 @@ void apply_common(const TopicQos& qos, Qos& q) {
       q.resource_limits().max_samples = depth;
       q.resource_limits().allocated_samples = depth;
       break;
+    case QosKind::kService:
+      q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = depth;
+      q.resource_limits().max_instances = 1;
+      q.resource_limits().max_samples_per_instance = depth;
+      q.resource_limits().max_samples = depth;
+      q.resource_limits().allocated_samples = depth < 16 ? depth : 16;
+      break;
     case QosKind::kLatched:
     case QosKind::kStatus:
       q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;

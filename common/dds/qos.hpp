@@ -21,6 +21,11 @@ enum class QosKind {
   kLatched,
   // Reliable, transient-local, keep-last 1: the newest status counters.
   kStatus,
+  // Reliable, volatile, keep-last `depth`: request/reply. A writer never
+  // blocks (a caller has one request in flight, so `depth` is never reached);
+  // KEEP_ALL here timed out ~2 % of map requests at 120 requests/s with the
+  // reader far from full (map_query_benchmark), a Fast DDS 2.9 quirk.
+  kService,
 };
 
 struct TopicQos {
@@ -39,6 +44,9 @@ struct TopicQos {
     return {QosKind::kLatched, depth, std::chrono::milliseconds(5000)};
   }
   static TopicQos status() { return {QosKind::kStatus, 1, std::chrono::milliseconds(1000)}; }
+  static TopicQos service(int32_t depth = 256) {
+    return {QosKind::kService, depth, std::chrono::milliseconds(1000)};
+  }
 };
 
 }  // namespace rgbd::dds

@@ -149,10 +149,10 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
   auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
   if (!graphs) return R::failure("graph: " + graphs.error());
   n.graphs = std::move(graphs.value());
-  auto requests = Impl::RequestSub::create(p, dds::kTopicMapRequest, dds::TopicQos::replay(64));
+  auto requests = Impl::RequestSub::create(p, dds::kTopicMapRequest, dds::TopicQos::service());
   if (!requests) return R::failure("requests: " + requests.error());
   n.requests = std::move(requests.value());
-  auto replies = Impl::ReplyPub::create(p, dds::kTopicMapReply, dds::TopicQos::replay(64));
+  auto replies = Impl::ReplyPub::create(p, dds::kTopicMapReply, dds::TopicQos::service());
   if (!replies) return R::failure("replies: " + replies.error());
   n.replies = std::move(replies.value());
   auto status = Impl::StatusPub::create(p, dds::kTopicMapStatus, dds::TopicQos::status());

@@ -50,23 +50,30 @@ int main(int argc, char** argv) {
   int queries = 2000;
   int points = 1;
   std::vector<int> client_counts = {1, 8};
-  uint32_t domain = 240;
+  uint32_t domain = 232;
   std::string dataset = std::string(RGBD_SOURCE_DIR) + "/../shared/data/rgbd_dataset_freiburg1_xyz";
+  std::string map_file;
   CLI::App app{"map_query_benchmark: point-query round trips to map_server over DDS"};
   app.add_option("--queries", queries, "queries per client")->capture_default_str();
   app.add_option("--points", points, "points per query")->capture_default_str();
   app.add_option("--clients", client_counts, "client counts to run")->capture_default_str();
   app.add_option("--domain", domain, "DDS domain id")->capture_default_str();
   app.add_option("--dataset", dataset, "TUM folder the map is built from")->capture_default_str();
+  app.add_option("--map", map_file, "serve this .bt/.ot map instead of building one");
   CLI11_PARSE(app, argc, argv);
 
   const fs::path dir = fs::temp_directory_path() / ("map_query_bench_" + std::to_string(getpid()));
   fs::create_directories(dir);
   const std::string d = std::to_string(domain);
-  rgbd::test::ChildProcess mapper({kBin + "/map_server", "--domain", d, "--dds-xml", kXml,
-                                   "--map-out", (dir / "map.bt").string()},
-                                  (dir / "map.log").string());
-  {
+  std::vector<std::string> mapper_args = {
+      kBin + "/map_server",     "--domain", d, "--dds-xml", kXml, "--map-out",
+      (dir / "map.bt").string()};
+  if (!map_file.empty()) {
+    mapper_args.push_back("--load");
+    mapper_args.push_back(map_file);
+  }
+  rgbd::test::ChildProcess mapper(mapper_args, (dir / "map.log").string());
+  if (map_file.empty()) {
     rgbd::test::ChildProcess server({kBin + "/slam_server", "--dds", "--domain", d, "--dds-xml",
                                      kXml, "--trajectory", (dir / "trajectory.txt").string()},
                                     (dir / "server.log").string());
@@ -89,7 +96,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto stats = (*probe)->stats();
-  for (int i = 0; i < 200 && stats && stats->versions.graph == 0; ++i) {
+  for (int i = 0; i < 200 && map_file.empty() && stats && stats->versions.graph == 0; ++i) {
     std::this_thread::sleep_for(100ms);
     stats = (*probe)->stats();
   }
@@ -136,7 +143,7 @@ int main(int argc, char** argv) {
           auto answer = clients[static_cast<size_t>(c)]->occupancy(batch);
           run.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
           if (!answer) {
-            ++run.errors;
+            if (run.errors++ < 3) std::fprintf(stderr, "client %d: %s\n", c, answer.error().c_str());
           } else if (answer->points.size() != batch.size()) {
             ++run.wrong;
           }
@@ -162,7 +169,7 @@ int main(int argc, char** argv) {
   }
   mapper.signal(SIGTERM);
   mapper.wait(120s);
-  fs::remove_all(dir);
+  if (std::getenv("RGBD_KEEP_LOGS") == nullptr) fs::remove_all(dir);
   if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) std::fprintf(stderr, "shm clean\n");
   return 0;
 }

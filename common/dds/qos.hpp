@@ -44,7 +44,10 @@ struct TopicQos {
     return {QosKind::kLatched, depth, std::chrono::milliseconds(5000)};
   }
   static TopicQos status() { return {QosKind::kStatus, 1, std::chrono::milliseconds(1000)}; }
-  static TopicQos service(int32_t depth = 256) {
+  // The depth must exceed the replies written between two heartbeats (100 ms)
+  // to every client (each reads all replies): 8 clients at ~6000 replies/s
+  // lost 1 of 16 000 with 256.
+  static TopicQos service(int32_t depth = 1024) {
     return {QosKind::kService, depth, std::chrono::milliseconds(1000)};
   }
 };

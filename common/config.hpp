@@ -66,4 +66,19 @@ Result<YAML::Node> load_yaml_file(const std::string& path);
 // Joins collected config errors into one message, or success if none.
 Status config_status(const std::vector<std::string>& errors);
 
+// The writing side of a config's fields() visitor: each field(key, value)
+// becomes a YAML key/value pair, so one field list serves loading
+// (ConfigReader) and printing the effective configuration.
+class YamlFieldEmitter {
+ public:
+  explicit YamlFieldEmitter(YAML::Emitter& e) : e_(e) {}
+  template <typename T>
+  void field(const std::string& key, const T& value) {
+    e_ << YAML::Key << key << YAML::Value << value;
+  }
+
+ private:
+  YAML::Emitter& e_;
+};
+
 }  // namespace rgbd

@@ -132,18 +132,6 @@ void check(Checker& r, const AgentConfig& c) {
               "read_timeout_ms", "in [1, 600000]");
 }
 
-class YamlFieldEmitter {
- public:
-  explicit YamlFieldEmitter(YAML::Emitter& e) : e_(e) {}
-  template <typename T>
-  void field(const std::string& key, const T& value) {
-    e_ << YAML::Key << key << YAML::Value << value;
-  }
-
- private:
-  YAML::Emitter& e_;
-};
-
 template <typename Section>
 void read_section(ConfigReader& parent, const std::string& key, Section& s) {
   ConfigReader r = parent.section(key);

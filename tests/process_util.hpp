@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -90,5 +92,28 @@ class ChildProcess {
   int code_ = -1;
   std::string log_file_;
 };
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+// Runs `program arguments` through the shell with no input and waits for it.
+inline CommandResult run_command(const std::string& program, const std::string& arguments) {
+  namespace fs = std::filesystem;
+  const fs::path log = fs::temp_directory_path() / (fs::path(program).filename().string() + "_" +
+                                                    std::to_string(::getpid()) + ".log");
+  const std::string command =
+      program + " " + arguments + " > " + log.string() + " 2>&1 < /dev/null";
+  const int status = std::system(command.c_str());
+  CommandResult run;
+  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  std::stringstream text;
+  text << in.rdbuf();
+  run.output = text.str();
+  fs::remove(log);
+  return run;
+}
 
 }  // namespace rgbd::test

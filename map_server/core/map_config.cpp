@@ -113,18 +113,6 @@ void check(ConfigReader& r, const MapConfig::Autosave& c) {
   r.require(c.period_s == 0.0 || !c.path.empty(), "path", "set when period_s > 0");
 }
 
-class FieldEmitter {
- public:
-  explicit FieldEmitter(YAML::Emitter& e) : e_(e) {}
-  template <typename T>
-  void field(const std::string& key, const T& value) {
-    e_ << YAML::Key << key << YAML::Value << value;
-  }
-
- private:
-  YAML::Emitter& e_;
-};
-
 template <typename Section>
 void load_section(ConfigReader& parent, const std::string& key, Section& s) {
   ConfigReader r = parent.section(key);
@@ -136,7 +124,7 @@ void load_section(ConfigReader& parent, const std::string& key, Section& s) {
 template <typename Section>
 void emit_section(YAML::Emitter& e, const std::string& key, Section s) {
   e << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  FieldEmitter emitter(e);
+  YamlFieldEmitter emitter(e);
   fields(emitter, s);
   e << YAML::EndMap;
 }

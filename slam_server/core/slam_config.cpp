@@ -131,19 +131,6 @@ void check(ConfigReader& r, const KeyframeConfig& c) {
   r.require(c.min_new_feature_distance_m >= 0.0, "min_new_feature_distance_m", ">= 0");
 }
 
-// Emits fields as YAML key/value pairs (the writing side of fields()).
-class YamlFieldEmitter {
- public:
-  explicit YamlFieldEmitter(YAML::Emitter& e) : e_(e) {}
-  template <typename T>
-  void field(const std::string& key, const T& value) {
-    e_ << YAML::Key << key << YAML::Value << value;
-  }
-
- private:
-  YAML::Emitter& e_;
-};
-
 // Reads (or emits) one section and checks its ranges.
 template <typename Config>
 void load_section(ConfigReader& parent, const std::string& key, Config& c) {

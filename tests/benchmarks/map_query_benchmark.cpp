@@ -143,7 +143,8 @@ int main(int argc, char** argv) {
           auto answer = clients[static_cast<size_t>(c)]->occupancy(batch);
           run.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
           if (!answer) {
-            if (run.errors++ < 3) std::fprintf(stderr, "client %d: %s\n", c, answer.error().c_str());
+            if (run.errors++ < 3)
+              std::fprintf(stderr, "client %d: %s\n", c, answer.error().c_str());
           } else if (answer->points.size() != batch.size()) {
             ++run.wrong;
           }

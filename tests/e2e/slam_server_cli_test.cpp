@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/process_util.hpp"
+
 #include "common/tum_io.hpp"
 #include "tests/test_data.hpp"
 
@@ -18,25 +20,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;
-};
+using rgbd::test::CommandResult;
 
 CommandResult run_command(const std::string& arguments) {
-  const fs::path log =
-      fs::temp_directory_path() / ("slam_server_cli_" + std::to_string(::getpid()) + ".log");
-  const std::string command =
-      std::string(RGBD_BIN_DIR) + "/slam_server " + arguments + " > " + log.string() + " 2>&1";
-  const int status = std::system(command.c_str());
-  CommandResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  run.output = text.str();
-  fs::remove(log);
-  return run;
+  return rgbd::test::run_command(std::string(RGBD_BIN_DIR) + "/slam_server", arguments);
 }
 
 // A small TUM folder: the first `frames` colour frames of the fr1 window and

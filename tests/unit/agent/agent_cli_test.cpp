@@ -12,31 +12,18 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/process_util.hpp"
+
 #include "sensor_agent/agent_config.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CommandResult {
-  int exit_code = -1;
-  std::string output;
-};
+using rgbd::test::CommandResult;
 
 CommandResult run_agent(const std::string& arguments) {
-  const fs::path log =
-      fs::temp_directory_path() / ("sensor_agent_cli_" + std::to_string(::getpid()) + ".log");
-  const std::string command = std::string(RGBD_BIN_DIR) + "/sensor_agent " + arguments + " > " +
-                              log.string() + " 2>&1 < /dev/null";
-  const int status = std::system(command.c_str());
-  CommandResult run;
-  run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  run.output = text.str();
-  fs::remove(log);
-  return run;
+  return rgbd::test::run_command(std::string(RGBD_BIN_DIR) + "/sensor_agent", arguments);
 }
 
 bool mentions(const CommandResult& run, const std::string& part) {

@@ -1,11 +1,20 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <map>
 #include <mutex>
 #include <string>
 
 namespace rgbd {
+
+// Wall-clock time in nanoseconds since the Unix epoch: the stamps of status
+// messages and recordings, comparable between processes and hosts.
+inline int64_t unix_time_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 // Accumulates wall time per named stage; thread-safe, cheap enough per frame.
 class StageTimings {

@@ -17,6 +17,7 @@
 
 #include "common/allocator_tuning.hpp"
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 #include "sensor_agent/agent_config.hpp"
 #include "sensor_agent/agent_runner.hpp"
 #include "sensor_agent/dds_link.hpp"
@@ -44,12 +45,6 @@ void install_signal_handlers() {
   action.sa_flags = 0;
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
-}
-
-int64_t unix_now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 }  // namespace
@@ -167,7 +162,7 @@ int main(int argc, char** argv) {
     rgbd::agent::RecordingInfo info;
     info.camera_id = (*producer)->camera_id();
     info.source = config.source;
-    info.created_unix_ns = unix_now_ns();
+    info.created_unix_ns = rgbd::unix_time_ns();
     auto writer = rgbd::agent::RecordingWriter::create(config.record, info);
     if (!writer) {
       std::cerr << "sensor_agent: cannot create the recording '" << config.record

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 #include "sensor_agent/recording/recording.hpp"
 
 namespace rgbd::agent {
@@ -57,12 +58,6 @@ RusageSplit rusage_now() {
   return r;
 }
 
-int64_t wall_now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 }  // namespace
 
 double process_cpu_seconds() {
@@ -95,7 +90,7 @@ AgentRunner::AgentRunner(const Options& options, FrameProducer& producer, FrameL
 ProcessStatusRecord AgentRunner::status_record() const {
   ProcessStatusRecord r;
   r.process = "sensor_agent";
-  r.stamp_ns = wall_now_ns();
+  r.stamp_ns = unix_time_ns();
   r.frames_in = stats_.frames_read;
   r.frames_out = stats_.frames_sent;
   r.dropped = stats_.dropped;

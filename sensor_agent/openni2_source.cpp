@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 
 namespace rgbd::agent {
 
@@ -116,12 +117,6 @@ std::optional<openni::VideoMode> find_mode(const openni::SensorInfo* info,
 // Focal length in pixels of a field of view (radians) across `pixels`.
 double focal_from_fov(int pixels, double fov_rad) {
   return pixels / (2.0 * std::tan(fov_rad / 2.0));
-}
-
-int64_t wall_clock_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 }  // namespace
@@ -358,7 +353,7 @@ Result<std::unique_ptr<OpenNI2Source>> OpenNI2Source::open(const Options& option
     source->frames_total_depth_ = playback->getNumberOfFrames(impl.depth);
     source->frames_total_color_ = playback->getNumberOfFrames(impl.color);
   }
-  source->base_wall_ns_ = wall_clock_ns();
+  source->base_wall_ns_ = unix_time_ns();
 
   char intrinsics[160];
   std::snprintf(intrinsics, sizeof intrinsics, "fx %.1f fy %.1f cx %.1f cy %.1f",

@@ -13,6 +13,7 @@
 #include "common/dds/subscriber.hpp"
 #include "common/dds/topics.hpp"
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 #include "map_server/dds/map_service.hpp"
 #include "rgbd_msg/rgbd_mapPubSubTypes.h"
 #include "rgbd_msg/rgbd_slamPubSubTypes.h"
@@ -24,12 +25,6 @@ namespace {
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-
-int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 }  // namespace
 
@@ -112,7 +107,7 @@ struct MapNode::Impl {
     std::lock_guard<std::mutex> lock(mutex);
     ProcessStatusRecord s;
     s.process = "map_server";
-    s.stamp_ns = wall_ns();
+    s.stamp_ns = unix_time_ns();
     s.frames_in = counters.keyframes_received;
     s.frames_out = stats.keyframes_integrated;
     s.dropped = keyframes->counters().lost;

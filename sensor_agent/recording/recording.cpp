@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 #include "rgbd_proto/rgbd_recording.pb.h"
 
 // Format: idl/proto/rgbd_recording.proto (preamble, then length + CRC-32
@@ -72,12 +73,6 @@ uint32_t get_u32(const char* in) {
 
 std::string errno_text() {
   return std::strerror(errno);
-}
-
-int64_t now_unix_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
 }
 
 // --- conversions -------------------------------------------------------------
@@ -331,7 +326,7 @@ Result<std::unique_ptr<RecordingWriter>> RecordingWriter::create(const std::stri
   header->set_format_version(kFormatVersion);
   header->set_camera_id(info.camera_id);
   header->set_source(info.source);
-  header->set_created_unix_ns(info.created_unix_ns != 0 ? info.created_unix_ns : now_unix_ns());
+  header->set_created_unix_ns(info.created_unix_ns != 0 ? info.created_unix_ns : unix_time_ns());
   if (info.camera) to_proto(*info.camera, header->mutable_camera());
   if (Status s = impl.write_record(); !s) return give_up(s.error());
   return writer;
@@ -366,7 +361,7 @@ Status RecordingWriter::close() {
 
   pb::Trailer* trailer = impl.record.mutable_trailer();
   trailer->set_frame_count(impl.frames);
-  trailer->set_closed_unix_ns(now_unix_ns());
+  trailer->set_closed_unix_ns(unix_time_ns());
   if (Status s = impl.write_record(); !s) {
     if (impl.state != Impl::State::kFailed) impl.fail(s.error());
     return give_up();

@@ -12,6 +12,7 @@
 #include "common/dds/subscriber.hpp"
 #include "common/dds/topics.hpp"
 #include "common/logging.hpp"
+#include "common/timing.hpp"
 #include "rgbd_msg/rgbd_framePubSubTypes.h"
 #include "rgbd_msg/rgbd_slamPubSubTypes.h"
 #include "rgbd_msg/rgbd_statusPubSubTypes.h"
@@ -23,12 +24,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
-
-int64_t wall_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 std::chrono::milliseconds seconds_to_ms(double s) {
   return std::chrono::milliseconds(static_cast<int64_t>(s * 1000.0));
@@ -225,7 +220,7 @@ void SlamNode::Impl::publish_graph_if_new(bool force) {
   if (!force && snapshot->version <= published_graph_version) return;
   GraphRecord record;
   record.version = snapshot->version;
-  record.stamp_ns = wall_ns();
+  record.stamp_ns = unix_time_ns();
   record.keyframes.reserve(snapshot->T_world_kf.size());
   for (const auto& [id, T_world_kf] : snapshot->T_world_kf) {
     const auto kf_id = static_cast<int64_t>(id);
@@ -244,7 +239,7 @@ void SlamNode::Impl::publish_graph_if_new(bool force) {
 ProcessStatusRecord SlamNode::Impl::status_record() const {
   ProcessStatusRecord s;
   s.process = "slam_server";
-  s.stamp_ns = wall_ns();
+  s.stamp_ns = unix_time_ns();
   s.frames_in = counters.received;
   s.frames_out = counters.poses_published;
   s.dropped = intake.missing() + counters.dropped;

@@ -5,8 +5,14 @@ target_include_directories(rgbd_trajectory_eval PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_trajectory_eval PUBLIC rgbd_common Eigen3::Eigen)
 rgbd_set_warnings(rgbd_trajectory_eval)
 
+# rgbd_eval_plots: SVG figures of an evaluation (own writer, no plotting
+# dependency), for slam_eval --plots.
+add_library(rgbd_eval_plots eval/svg_plot.cpp eval/eval_plots.cpp)
+target_link_libraries(rgbd_eval_plots PUBLIC rgbd_trajectory_eval)
+rgbd_set_warnings(rgbd_eval_plots)
+
 add_executable(slam_eval slam_eval_main.cpp)
-target_link_libraries(slam_eval PRIVATE rgbd_trajectory_eval CLI11::CLI11)
+target_link_libraries(slam_eval PRIVATE rgbd_trajectory_eval rgbd_eval_plots CLI11::CLI11)
 rgbd_set_warnings(slam_eval)
 
 # rgbd_planner_client: the planners' map-server client (request/reply over

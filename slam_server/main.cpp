@@ -34,6 +34,7 @@ struct Options {
   std::string camera = "auto";
   std::string log_level = "info";
   std::string frontend_trajectory;
+  std::string frame_stats;
   size_t max_frames = 0;
   size_t synthetic_frames = 300;
   uint32_t synthetic_seed = 1;
@@ -121,6 +122,20 @@ int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeli
     if (auto written = rgbd::write_trajectory(options.frontend_trajectory, raw); !written)
       rgbd::get_logger("slam_server")->warn("{}", written.error());
   }
+  if (!options.frame_stats.empty()) {
+    std::string csv = "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe\n";
+    char stamp[32];
+    for (const auto& r : pipeline.frame_results()) {
+      // Fixed microseconds: TUM stamps are ~1e9 s, %g would drop the fraction.
+      std::snprintf(stamp, sizeof(stamp), "%.6f", static_cast<double>(r.stamp_ns) * 1e-9);
+      csv += std::to_string(r.sequence) + "," + stamp + "," + rgbd::slam::to_string(r.status) +
+             "," + std::to_string(r.tracks) + "," + std::to_string(r.vo_inliers) + "," +
+             std::to_string(r.map_matches) + "," + std::to_string(r.guided_matches) + "," +
+             (r.is_keyframe ? "1" : "0") + "\n";
+    }
+    if (auto written = rgbd::write_file_atomically(options.frame_stats, csv); !written)
+      rgbd::get_logger("slam_server")->warn("{}", written.error());
+  }
   rgbd::get_logger("slam_server")
       ->info("trajectory: {} poses written to {}", trajectory.size(), options.trajectory);
   return 0;
@@ -189,6 +204,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--frontend-trajectory", options.frontend_trajectory,
                  "also write the front-end's poses as estimated at the time (diagnosis)");
+  app.add_option("--frame-stats", options.frame_stats,
+                 "also write per-frame front-end counts as CSV (seq,stamp_s,status,tracks,"
+                 "vo_inliers,map_matches,guided_matches,keyframe), for slam_eval --frame-stats");
   app.add_option("--max-frames", options.max_frames, "stop after this many frames (0: all)");
   app.add_option("--synthetic-frames", options.synthetic_frames,
                  "frames of the synthetic scene without --dataset")

@@ -10,3 +10,9 @@ rgbd_add_test(slam_eval_cli_test
   LIBS rgbd_common
   LABELS unit)
 add_dependencies(slam_eval_cli_test slam_eval)
+
+# The SVG writer and slam_eval's figures (library level).
+rgbd_add_test(eval_plots_test
+  SOURCES eval_plots_test.cpp
+  LIBS rgbd_eval_plots
+  LABELS unit)

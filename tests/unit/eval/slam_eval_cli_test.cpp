@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -54,6 +55,9 @@ TEST(SlamEvalCli, HelpSucceeds) {
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("--groundtruth"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--max-dt"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--plots"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--frame-stats"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("map_matches.svg"), std::string::npos) << r.output;
 }
 
 TEST(SlamEvalCli, MissingArgumentsFail) {
@@ -123,6 +127,62 @@ TEST(SlamEvalCli, PrintsTheReferenceNumbersAndWritesJson) {
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("\"pairs\": 192"), std::string::npos) << text;
   EXPECT_NE(text.find("\"rmse_m\": 0.01364"), std::string::npos) << text;
+}
+
+const char* const kFrameStatsHeader =
+    "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe\n";
+
+TEST(SlamEvalCli, WritesPlotsWithFrameStats) {
+  // Enough poses for RPE per frame (pairs with the last pose are dropped).
+  const std::string gt = write_temp_file("gt6.txt",
+                                         "100.000000 0 0 0 0 0 0 1\n"
+                                         "100.100000 1 0 0 0 0 0 1\n"
+                                         "100.200000 2 0 0 0 0 0 1\n"
+                                         "100.300000 3 0.1 0 0 0 0 1\n"
+                                         "100.400000 4 0.3 0 0 0 0 1\n");
+  const std::string stats =
+      write_temp_file("stats6.csv", std::string(kFrameStatsHeader) +
+                                        "0,100.000000,initialized,0,0,0,0,1\n"
+                                        "1,100.100000,tracking,300,250,120,0,0\n"
+                                        "2,100.200000,tracking,290,240,118,3,1\n");
+  const std::string dir = ::testing::TempDir() + "/slam_eval_cli_plots6";
+  std::filesystem::remove_all(dir);
+  const RunResult r = run_slam_eval("-g " + quoted(gt) + " -e " + quoted(gt) + " --plots " +
+                                    quoted(dir) + " --frame-stats " + quoted(stats));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("warning"), std::string::npos) << r.output;
+  for (const char* name : {"trajectory.svg", "ate.svg", "rpe.svg", "map_matches.svg"})
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir + "/" + name)) << name << "\n" << r.output;
+}
+
+TEST(SlamEvalCli, BadFrameStatsFailsAsBadInput) {
+  const std::string gt = write_temp_file("gt7.txt", kTwoPoses);
+  const std::string stats = write_temp_file(
+      "stats7.csv", std::string(kFrameStatsHeader) + "0,100.0,tracking,1,2,three,4,0\n");
+  const std::string dir = ::testing::TempDir() + "/slam_eval_cli_plots7";
+  std::filesystem::remove_all(dir);
+  const RunResult r = run_slam_eval("-g " + quoted(gt) + " -e " + quoted(gt) + " --plots " +
+                                    quoted(dir) + " --frame-stats " + quoted(stats));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("stats7.csv:2:"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir)) << "nothing is written for a bad input";
+}
+
+TEST(SlamEvalCli, FrameStatsNeedsPlots) {
+  const std::string gt = write_temp_file("gt8.txt", kTwoPoses);
+  const RunResult r =
+      run_slam_eval("-g " + quoted(gt) + " -e " + quoted(gt) + " --frame-stats x.csv");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+}
+
+TEST(SlamEvalCli, UnwritablePlotDirectoryFailsAsBadOutput) {
+  const std::string gt = write_temp_file("gt9.txt", kTwoPoses);
+  // A directory below a regular file cannot exist, even for root.
+  const std::string file = write_temp_file("not_a_dir9", "x\n");
+  const RunResult r =
+      run_slam_eval("-g " + quoted(gt) + " -e " + quoted(gt) + " --plots " + quoted(file + "/p"));
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("plot directory"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -66,6 +66,17 @@ Result<YAML::Node> load_yaml_file(const std::string& path);
 // Joins collected config errors into one message, or success if none.
 Status config_status(const std::vector<std::string>& errors);
 
+// Config::load for every typed config: reads `path` (empty: the defaults) and
+// hands it to Config::from_yaml; errors name the file.
+template <typename Config>
+Result<Config> load_config_file(const std::string& path) {
+  auto root = load_yaml_file(path);
+  if (!root) return Result<Config>::failure(root.error());
+  auto config = Config::from_yaml(*root);
+  if (!config && !path.empty()) return Result<Config>::failure(path + ": " + config.error());
+  return config;
+}
+
 // The writing side of a config's fields() visitor: each field(key, value)
 // becomes a YAML key/value pair, so one field list serves loading
 // (ConfigReader) and printing the effective configuration.

@@ -253,11 +253,7 @@ Result<AgentConfig> AgentConfig::from_yaml(const YAML::Node& root) {
 }
 
 Result<AgentConfig> AgentConfig::load(const std::string& path) {
-  auto root = load_yaml_file(path);
-  if (!root) return Result<AgentConfig>::failure(root.error());
-  auto config = from_yaml(*root);
-  if (!config && !path.empty()) return Result<AgentConfig>::failure(path + ": " + config.error());
-  return config;
+  return load_config_file<AgentConfig>(path);
 }
 
 Status AgentConfig::validate() const {

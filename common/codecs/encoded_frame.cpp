@@ -29,12 +29,18 @@ Result<EncodedFrame> encode_frame(const RgbdFrame& frame, const CameraIntrinsics
   return out;
 }
 
-Result<RgbdFrame> decode_frame(const EncodedFrame& encoded) {
+Result<RgbdFrame> decode_frame(const EncodedFrame& encoded, DecodeFailure* failure) {
   using R = Result<RgbdFrame>;
   const std::string which = "frame " + std::to_string(encoded.sequence) + ": ";
-  if (Status valid = encoded.camera.validate(); !valid) return R::failure(which + valid.error());
+  const auto refuse = [&](DecodeFailure part, const std::string& reason) {
+    if (failure) *failure = part;
+    return R::failure(which + reason);
+  };
+  if (failure) *failure = DecodeFailure::kNone;
+  if (Status valid = encoded.camera.validate(); !valid)
+    return refuse(DecodeFailure::kCamera, valid.error());
   if (encoded.camera.width > 8192 || encoded.camera.height > 8192)
-    return R::failure(which + "image size out of range");
+    return refuse(DecodeFailure::kCamera, "image size out of range");
   RgbdFrame frame;
   frame.sequence = encoded.sequence;
   frame.stamp_ns = encoded.stamp_ns;
@@ -42,10 +48,10 @@ Result<RgbdFrame> decode_frame(const EncodedFrame& encoded) {
   frame.depth_units_per_metre = encoded.camera.depth_units_per_metre;
   auto color = decode_color(encoded.color.data(), encoded.color.size(), encoded.color_codec,
                             encoded.camera.width, encoded.camera.height);
-  if (!color) return R::failure(which + "colour: " + color.error());
+  if (!color) return refuse(DecodeFailure::kColor, "colour: " + color.error());
   auto depth = decode_depth(encoded.depth.data(), encoded.depth.size(), encoded.depth_codec,
                             encoded.camera.width, encoded.camera.height);
-  if (!depth) return R::failure(which + "depth: " + depth.error());
+  if (!depth) return refuse(DecodeFailure::kDepth, "depth: " + depth.error());
   frame.color = std::move(*color);
   frame.depth = std::move(*depth);
   return frame;

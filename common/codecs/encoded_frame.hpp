@@ -39,8 +39,13 @@ struct FrameEncoding {
 Result<EncodedFrame> encode_frame(const RgbdFrame& frame, const CameraIntrinsics& camera,
                                   const FrameEncoding& encoding, const std::string& camera_id);
 
+// Which part of a frame decode_frame refused, for callers that count
+// refusals by kind (the SLAM server's frame intake).
+enum class DecodeFailure { kNone, kCamera, kColor, kDepth };
+
 // Checks an encoded frame from outside (intrinsics finite and sane, sizes in
-// range) and decodes it; the reason on failure. Any thread.
-Result<RgbdFrame> decode_frame(const EncodedFrame& encoded);
+// range) and decodes it; the reason on failure, and in *failure (when given)
+// the part that failed. Any thread.
+Result<RgbdFrame> decode_frame(const EncodedFrame& encoded, DecodeFailure* failure = nullptr);
 
 }  // namespace rgbd::codec

@@ -147,11 +147,7 @@ Result<MapConfig> MapConfig::from_yaml(const YAML::Node& root) {
 }
 
 Result<MapConfig> MapConfig::load(const std::string& path) {
-  auto root = load_yaml_file(path);
-  if (!root) return Result<MapConfig>::failure(root.error());
-  auto config = from_yaml(*root);
-  if (!config && !path.empty()) return Result<MapConfig>::failure(path + ": " + config.error());
-  return config;
+  return load_config_file<MapConfig>(path);
 }
 
 std::string MapConfig::to_yaml() const {

@@ -80,6 +80,24 @@ struct MapNode::Impl {
     ++counters.graphs_queued;
   }
 
+  // Feeds the map with one keyframe (waiting up to `wait`) and the newest
+  // graph taken meanwhile: the map coalesces graphs anyway, only the newest
+  // matters. True if anything came.
+  bool ingest(std::chrono::milliseconds wait) {
+    bool got = false;
+    if (auto kf = keyframes->take(wait)) {
+      on_keyframe(*kf);
+      got = true;
+    }
+    std::optional<rgbd_msg::OptimizedGraph> newest;
+    while (auto g = graphs->take(0ms)) newest = std::move(g);
+    if (newest) {
+      on_graph(*newest);
+      got = true;
+    }
+    return got;
+  }
+
   void serve_requests(const std::atomic<bool>& stop) {
     const SaveRules rules{options.map_dir};
     while (!stop) {
@@ -164,18 +182,7 @@ void MapNode::run(const std::atomic<bool>& stop) {
   auto last_report = Clock::now();
   n.publish_status();
   while (!stop) {
-    bool busy = false;
-    if (auto kf = n.keyframes->take(10ms)) {
-      n.on_keyframe(*kf);
-      busy = true;
-    }
-    // Only the newest graph matters; the map coalesces queued ones too.
-    std::optional<rgbd_msg::OptimizedGraph> newest;
-    while (auto g = n.graphs->take(0ms)) newest = std::move(g);
-    if (newest) {
-      n.on_graph(*newest);
-      busy = true;
-    }
+    const bool busy = n.ingest(10ms);
     const auto now = Clock::now();
     if (now - last_status > std::chrono::duration<double>(n.options.status_period_s)) {
       n.publish_status();
@@ -193,10 +200,8 @@ void MapNode::run(const std::atomic<bool>& stop) {
   }
   request_thread.join();
   // What DDS delivered before the stop belongs in the map that is saved next.
-  while (auto kf = n.keyframes->take(0ms)) n.on_keyframe(*kf);
-  std::optional<rgbd_msg::OptimizedGraph> newest;
-  while (auto g = n.graphs->take(0ms)) newest = std::move(g);
-  if (newest) n.on_graph(*newest);
+  while (n.ingest(0ms)) {
+  }
   n.publish_status();
   (void)n.status->wait_for_acknowledgments(1s);
 }

@@ -172,11 +172,7 @@ Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
 }
 
 Result<SlamConfig> SlamConfig::load(const std::string& path) {
-  auto root = load_yaml_file(path);
-  if (!root) return Result<SlamConfig>::failure(root.error());
-  auto config = from_yaml(*root);
-  if (!config && !path.empty()) return Result<SlamConfig>::failure(path + ": " + config.error());
-  return config;
+  return load_config_file<SlamConfig>(path);
 }
 
 std::string SlamConfig::to_yaml() const {

@@ -52,12 +52,13 @@ Result<RgbdFrame> FrameIntake::admit(const codec::EncodedFrame& frame, Rejection
     return refuse(reject::kCameraChanged, which + "intrinsics differ from the stream's first frame",
                   rejection);
   }
-  auto decoded = codec::decode_frame(frame);
+  codec::DecodeFailure part = codec::DecodeFailure::kNone;
+  auto decoded = codec::decode_frame(frame, &part);
   if (!decoded) {
-    // decode_frame names the image that failed; the intrinsics passed above.
-    const bool color = decoded.error().find("colour:") != std::string::npos;
-    return refuse(color ? reject::kCorruptColor : reject::kCorruptDepth, decoded.error(),
-                  rejection);
+    const char* reason = part == codec::DecodeFailure::kColor   ? reject::kCorruptColor
+                         : part == codec::DecodeFailure::kDepth ? reject::kCorruptDepth
+                                                                : reject::kBadIntrinsics;
+    return refuse(reason, decoded.error(), rejection);
   }
   if (!camera_) camera_ = frame.camera;
   ++accepted_;

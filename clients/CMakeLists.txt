@@ -29,3 +29,6 @@ target_link_libraries(map_query PRIVATE rgbd_planner_client CLI11::CLI11)
 target_compile_definitions(map_query
   PRIVATE RGBD_DEFAULT_DDS_XML="${PROJECT_SOURCE_DIR}/deploy/dds/one_host.xml")
 rgbd_set_warnings(map_query)
+
+# slam_viewer: the live web view (viewer/).
+add_subdirectory(viewer)

@@ -5,6 +5,7 @@ add_library(rgbd_common
   camera.cpp
   config.cpp
   logging.cpp
+  map_update.cpp
   rigid_fit.cpp
   timing.cpp
   tum_io.cpp

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Installs the Debian 12 packages the project builds and tests with.
-# Idempotent: when every package is already installed it returns in about a second.
+# Installs the Debian 12 packages the project builds and tests with, and the
+# viewer page's front-end package (three.js, from the npm registry, pinned by
+# clients/viewer/web/package-lock.json).
+# Idempotent: when everything is already installed it returns in about a second.
 set -euo pipefail
 
 packages=(
@@ -12,8 +14,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev libturbojpeg0-dev libyaml-cpp-dev libcli11-dev libspdlog-dev
   libboost-dev nlohmann-json3-dev
+  chromium chromium-driver
   iproute2 procps
 )
+# npm (and Node.js) are usually on the machine already; Debian's npm otherwise.
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -23,13 +28,23 @@ done
 
 if [[ ${#missing[@]} -eq 0 ]]; then
   echo "install_deps: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "install_deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+  sudo_cmd=()
+  [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -qq
+  "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "install_deps: packages done"
 fi
 
-echo "install_deps: installing ${#missing[@]} missing packages: ${missing[*]}"
-sudo_cmd=()
-[[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
-export DEBIAN_FRONTEND=noninteractive
-"${sudo_cmd[@]}" apt-get update -qq
-"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
-echo "install_deps: done"
+# The viewer's three.js: `npm ci` when node_modules is absent or older than
+# the lock file (npm writes node_modules/.package-lock.json on install).
+web="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/clients/viewer/web"
+if [[ ! -f "$web/node_modules/.package-lock.json" ||
+      "$web/package-lock.json" -nt "$web/node_modules/.package-lock.json" ]]; then
+  echo "install_deps: npm ci in clients/viewer/web"
+  npm ci --prefix "$web" --no-audit --no-fund --loglevel=error
+else
+  echo "install_deps: viewer front-end packages present"
+fi

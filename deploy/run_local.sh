@@ -4,32 +4,41 @@
 # slam_server --dds, then sensor_agent replaying the dataset reliably; waits
 # for the end of the stream, stops everything cleanly, writes the trajectory
 # and the map (OUT.bt / OUT.ot beside it) and evaluates the trajectory.
+# slam_viewer serves the live view meanwhile on http://127.0.0.1:PORT/.
 #   deploy/run_local.sh [--dataset DIR] [--trajectory OUT.txt] [--config FILE]
-#                       [--domain N] [--offline]
+#                       [--domain N] [--viewer-port PORT|0] [--pace reliable|recorded]
+#                       [--offline]
 # Without --dataset it renders the synthetic 'desk' scene (with ground truth).
 # ATE/RPE are printed when the folder has groundtruth.txt. --offline runs the
-# SLAM server on the folder directly, without DDS. Logs go to out/.
+# SLAM server on the folder directly, without DDS. --viewer-port 0: no viewer.
+# --pace recorded replays at the camera's rate (to watch); reliable (the
+# default) as fast as the server takes frames. Logs go to out/.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 dataset=""
 trajectory=""
 config="$root/deploy/config/slam_server.yaml"
 domain=${RGBD_DOMAIN:-0}
+viewer_port=8080
+pace=reliable
 offline=0
 
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "$0"; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --dataset) dataset=${2:?--dataset needs a folder}; shift 2 ;;
     --trajectory) trajectory=${2:?--trajectory needs a file}; shift 2 ;;
     --config) config=${2:?--config needs a file}; shift 2 ;;
     --domain) domain=${2:?--domain needs a number}; shift 2 ;;
+    --viewer-port) viewer_port=${2:?--viewer-port needs a port}; shift 2 ;;
+    --pace) pace=${2:?--pace needs reliable or recorded}; shift 2 ;;
     --offline) offline=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "run_local: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
 done
 [[ -z "$dataset" || -d "$dataset" ]] || { echo "run_local: no folder '$dataset'" >&2; exit 2; }
+[[ "$pace" == reliable || "$pace" == recorded ]] || { echo "run_local: --pace reliable|recorded" >&2; exit 2; }
 
 bash "$root/deploy/install_deps.sh"
 echo "run_local: building (log: build.log)"
@@ -70,8 +79,22 @@ else
     --trajectory "$trajectory" >"$out/slam_server.log" 2>&1 &
   server=$!
   pids+=("$server")
+  viewer=""
+  if [[ "$viewer_port" != 0 ]]; then
+    "$bin/slam_viewer" --port "$viewer_port" --domain "$domain" --dds-xml "$dds_xml" \
+      --config "$root/deploy/config/slam_viewer.yaml" >"$out/slam_viewer.log" 2>&1 &
+    viewer=$!
+    pids+=("$viewer")
+    sleep 1
+    if kill -0 "$viewer" 2>/dev/null; then
+      echo "run_local: slam_viewer: open http://127.0.0.1:$viewer_port/ (log: out/slam_viewer.log)"
+    else
+      echo "run_local: slam_viewer did not start (see out/slam_viewer.log); going on without it" >&2
+      viewer=""
+    fi
+  fi
   echo "run_local: sensor_agent replaying $dataset (log: out/sensor_agent.log)"
-  if ! "$bin/sensor_agent" --source "tum:$dataset" --pace reliable --domain "$domain" \
+  if ! "$bin/sensor_agent" --source "tum:$dataset" --pace "$pace" --qos replay --domain "$domain" \
     --dds-xml "$dds_xml" >"$out/sensor_agent.log" 2>&1; then
     tail -20 "$out/sensor_agent.log"
     echo "run_local: sensor_agent failed" >&2
@@ -93,6 +116,11 @@ else
     tail -20 "$out/map_server.log"
     echo "run_local: map_server failed" >&2
     exit 1
+  fi
+  if [[ -n "$viewer" ]]; then
+    kill -TERM "$viewer"
+    wait "$viewer" || echo "run_local: slam_viewer failed (see out/slam_viewer.log)" >&2
+    grep -E "^viewer:|^browsers:" "$out/slam_viewer.log" || true
   fi
   pids=()
   grep -E "^map:|map written" "$out/map_server.log" || true

@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  // The last map/updates waits for the same drain as the save.
+  node.final_update_wait_s = drain_timeout_s;
   if (!rgbd::set_log_level(log_level)) {
     std::fprintf(stderr, "map_server: unknown log level '%s'\n", log_level.c_str());
     return 2;
@@ -131,5 +133,20 @@ int main(int argc, char** argv) {
                static_cast<unsigned long long>(c.replies),
                static_cast<unsigned long long>(c.requests_refused),
                reasons.empty() ? " none" : reasons.c_str());
+  if (config->updates.period_s > 0.0) {
+    const uint64_t deltas = c.updates_published - c.update_snapshots;
+    std::fprintf(stderr,
+                 "map/updates: %llu published (%llu snapshots, mean %.0f B; %llu deltas, mean "
+                 "%.0f B), %llu failed; last %llu voxels; compute mean %.2f ms, max %.2f ms\n",
+                 static_cast<unsigned long long>(c.updates_published),
+                 static_cast<unsigned long long>(c.update_snapshots),
+                 c.update_snapshots ? double(c.update_snapshot_bytes) / c.update_snapshots : 0.0,
+                 static_cast<unsigned long long>(deltas),
+                 deltas ? double(c.update_delta_bytes) / deltas : 0.0,
+                 static_cast<unsigned long long>(c.update_publish_failures),
+                 static_cast<unsigned long long>(c.update_voxels),
+                 c.updates_published ? c.update_compute_ms / c.updates_published : 0.0,
+                 c.update_compute_max_ms);
+  }
   return rc;
 }

@@ -25,7 +25,7 @@ function(rgbd_add_test name)
                                                                 RUN_SERIAL ${serial})
 endfunction()
 
-foreach(area common sources codecs dds wire recording agent eval backend slam node map)
+foreach(area common sources codecs dds wire recording agent eval backend slam node map viewer)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${area}/CMakeLists.txt)
     add_subdirectory(unit/${area})
   endif()

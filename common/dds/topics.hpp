@@ -15,6 +15,7 @@ inline constexpr const char* kTopicSlamStatus = "slam/status";          // Proce
 inline constexpr const char* kTopicMapStatus = "map/status";            // ProcessStatus
 inline constexpr const char* kTopicMapRequest = "map/request";          // MapRequest
 inline constexpr const char* kTopicMapReply = "map/reply";              // MapReply
+inline constexpr const char* kTopicMapUpdates = "map/updates";          // MapUpdate
 
 // Participant profile names in deploy/dds/*.xml.
 inline constexpr const char* kProfileOneHost = "rgbd_one_host";  // one_host.xml

@@ -35,3 +35,7 @@ limits:                        # per request
 autosave:                      # periodic save by the map's worker; off unless both are set
   path: ""                     # .bt (occupancy) or .ot (log-odds)
   period_s: 0
+
+updates:                       # map/updates for viewers: occupied leaves, deltas + periodic snapshots
+  period_s: 0.5                # publish at most this often, when the map changed; 0 = off
+  snapshot_every: 16           # every n-th publication is a full snapshot, 1 .. 1024

@@ -12,6 +12,7 @@ add_library(rgbd_map_core STATIC
   map_types.cpp
   occupancy_map.cpp
   tree_queries.cpp
+  voxel_delta.cpp
 )
 target_link_libraries(rgbd_map_core
   PUBLIC rgbd_common rgbd_codecs octomap octomath Eigen3::Eigen Threads::Threads)

@@ -113,6 +113,20 @@ void check(ConfigReader& r, const MapConfig::Autosave& c) {
   r.require(c.period_s == 0.0 || !c.path.empty(), "path", "set when period_s > 0");
 }
 
+template <typename V>
+void fields(V& v, MapConfig::Updates& c) {
+  v.field("period_s", c.period_s);
+  v.field("snapshot_every", c.snapshot_every);
+}
+
+void check(ConfigReader& r, const MapConfig::Updates& c) {
+  r.require(std::isfinite(c.period_s) && c.period_s >= 0.0 && c.period_s <= 3600.0, "period_s",
+            "in [0, 3600]");
+  // The writer's history holds 2 * snapshot_every samples, snapshots among
+  // them: the bound keeps that memory sane.
+  r.require(c.snapshot_every >= 1 && c.snapshot_every <= 1024, "snapshot_every", "in [1, 1024]");
+}
+
 template <typename Section>
 void load_section(ConfigReader& parent, const std::string& key, Section& s) {
   ConfigReader r = parent.section(key);
@@ -141,6 +155,7 @@ Result<MapConfig> MapConfig::from_yaml(const YAML::Node& root) {
   load_section(r, "reintegration", c.reintegration);
   load_section(r, "limits", c.limits);
   load_section(r, "autosave", c.autosave);
+  load_section(r, "updates", c.updates);
   r.reject_unknown_keys();
   if (Status s = config_status(errors); !s) return Result<MapConfig>::failure(s.error());
   return c;
@@ -159,6 +174,7 @@ std::string MapConfig::to_yaml() const {
   emit_section(e, "reintegration", reintegration);
   emit_section(e, "limits", limits);
   emit_section(e, "autosave", autosave);
+  emit_section(e, "updates", updates);
   e << YAML::EndMap;
   return e.c_str();
 }

@@ -64,6 +64,15 @@ struct MapConfig {
     double period_s = 0.0;  // 0 = off
   } autosave;
 
+  // map/updates: the occupied leaves for viewers, as deltas with a periodic
+  // snapshot (MapNode). The writer keeps 2 * snapshot_every publications for
+  // late joiners, so that its history always holds a snapshot and every delta
+  // after it.
+  struct Updates {
+    double period_s = 0.5;    // publish at most this often (when the map changed); 0 = off
+    int snapshot_every = 16;  // every n-th publication is a snapshot, 1 .. 1024
+  } updates;
+
   // Reads a YAML file (empty path: defaults), validates ranges and rejects
   // unknown keys; every problem is listed in the error.
   static Result<MapConfig> load(const std::string& path);

@@ -1,19 +1,24 @@
 #include "map_server/dds/map_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <mutex>
 #include <optional>
 #include <thread>
 #include <utility>
+#include <vector>
 
 #include "common/dds/frame_messages.hpp"
+#include "common/dds/map_messages.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/publisher.hpp"
 #include "common/dds/slam_messages.hpp"
 #include "common/dds/subscriber.hpp"
 #include "common/dds/topics.hpp"
 #include "common/logging.hpp"
+#include "common/map_update.hpp"
 #include "common/timing.hpp"
+#include "map_server/core/voxel_delta.hpp"
 #include "map_server/dds/map_service.hpp"
 #include "rgbd_msg/rgbd_mapPubSubTypes.h"
 #include "rgbd_msg/rgbd_slamPubSubTypes.h"
@@ -34,6 +39,7 @@ struct MapNode::Impl {
   using RequestSub = dds::Subscriber<rgbd_msg::MapRequestPubSubType>;
   using ReplyPub = dds::Publisher<rgbd_msg::MapReplyPubSubType>;
   using StatusPub = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
+  using UpdatePub = dds::Publisher<rgbd_msg::MapUpdatePubSubType>;
 
   MapNodeOptions options;
   OccupancyMap* map = nullptr;
@@ -44,6 +50,15 @@ struct MapNode::Impl {
   std::unique_ptr<RequestSub> requests;
   std::unique_ptr<ReplyPub> replies;
   std::unique_ptr<StatusPub> status;
+  std::unique_ptr<UpdatePub> updates;  // null when config().updates.period_s == 0
+
+  // What map/updates last published; the run() thread alone touches it.
+  struct UpdateState {
+    uint64_t sequence = 0;  // of the last publication
+    uint64_t map_version = 0;
+    std::vector<uint64_t> voxels;  // sorted, as published
+    bool force_snapshot = false;   // after a failed write some readers lack a delta
+  } published;
 
   mutable std::mutex mutex;  // guards counters, refused, service
   MapNodeCounters counters;
@@ -134,6 +149,97 @@ struct MapNode::Impl {
     return s;
   }
 
+  // Publishes the occupied leaves if the map changed since the last
+  // publication (or nothing was published yet, so a viewer learns the map is
+  // empty): a snapshot on publications 1, 1 + n, 1 + 2n, ..., else the delta
+  // from the last one. The tree is held only while its leaves are copied;
+  // sorting and the diff run after read_tree let the worker go on.
+  void publish_update() {
+    const auto start = Clock::now();
+    std::vector<uint64_t> keys;
+    MapVersion version;
+    bool changed = false;
+    map->read_tree([&](const octomap::OcTree& tree, const MapVersion& v) {
+      version = v;
+      if (published.sequence > 0 && v.map_version == published.map_version) return;
+      changed = true;
+      collect_occupied_leaves(tree, keys);
+    });
+    if (!changed) return;
+    std::sort(keys.begin(), keys.end());
+
+    const MapConfig::Updates& config = map->config().updates;
+    MapUpdateRecord r;
+    r.sequence = published.sequence + 1;
+    const bool snapshot = published.force_snapshot ||
+                          (r.sequence - 1) % static_cast<uint64_t>(config.snapshot_every) == 0;
+    r.kind = snapshot ? MapUpdateKind::kSnapshot : MapUpdateKind::kDelta;
+    r.from_map_version = published.map_version;
+    r.map_version = version.map_version;
+    r.graph_version = version.graph_version;
+    // load() insists on the configured resolution, so it is the tree's.
+    r.resolution = map->config().tree.resolution_m;
+    r.occupied_total = keys.size();
+    if (snapshot) {
+      r.added = keys;
+    } else {
+      VoxelDelta d = diff_voxels(published.voxels, keys);
+      r.added = std::move(d.added);
+      r.removed = std::move(d.removed);
+    }
+    const double compute_ms =
+        std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+
+    const rgbd_msg::MapUpdate msg = dds::to_msg(r);
+    const size_t bytes = rgbd_msg::MapUpdate::getCdrSerializedSize(msg);
+    const Status sent = updates->publish(msg);
+    if (!sent) log->warn("map/updates {}: {}", r.sequence, sent.error());
+    // Advance even on a failure: readers that missed it see a gap and wait,
+    // and the next publication is a snapshot, which brings them back.
+    published.sequence = r.sequence;
+    published.map_version = r.map_version;
+    published.voxels = std::move(keys);
+    published.force_snapshot = !sent;
+
+    if (r.sequence == 1) {
+      log->info("map/updates: first publication, {} of version {}: {} voxels, {} bytes",
+                to_string(r.kind), r.map_version, r.occupied_total, bytes);
+    } else {
+      log->debug("map/updates {} ({}): version {}, +{} -{}, {} voxels, {} bytes, {:.2f} ms",
+                 r.sequence, to_string(r.kind), r.map_version, r.added.size(), r.removed.size(),
+                 r.occupied_total, bytes, compute_ms);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    ++counters.updates_published;
+    if (snapshot) {
+      ++counters.update_snapshots;
+      counters.update_snapshot_bytes += bytes;
+    } else {
+      counters.update_delta_bytes += bytes;
+    }
+    if (!sent) ++counters.update_publish_failures;
+    counters.update_voxels = r.occupied_total;
+    counters.update_compute_ms += compute_ms;
+    counters.update_compute_max_ms = std::max(counters.update_compute_max_ms, compute_ms);
+  }
+
+  void report_updates() const {
+    MapNodeCounters c;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      c = counters;
+    }
+    const uint64_t deltas = c.updates_published - c.update_snapshots;
+    log->info(
+        "map/updates: {} published ({} snapshots, mean {:.0f} B; {} deltas, mean {:.0f} B), "
+        "{} voxels, compute mean {:.2f} ms, max {:.2f} ms",
+        c.updates_published, c.update_snapshots,
+        c.update_snapshots ? double(c.update_snapshot_bytes) / c.update_snapshots : 0.0, deltas,
+        deltas ? double(c.update_delta_bytes) / deltas : 0.0, c.update_voxels,
+        c.updates_published ? c.update_compute_ms / c.updates_published : 0.0,
+        c.update_compute_max_ms);
+  }
+
   void publish_status() {
     if (Status s = status->publish(dds::to_msg(status_record())); !s)
       log->warn("status: {}", s.error());
@@ -147,6 +253,7 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
   using R = Result<std::unique_ptr<MapNode>>;
   if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
   if (!(options.status_period_s > 0.0)) return R::failure("status_period_s must be > 0");
+  if (!(options.final_update_wait_s >= 0.0)) return R::failure("final_update_wait_s must be >= 0");
   std::unique_ptr<MapNode> node(new MapNode());
   Impl& n = *node->impl_;
   n.options = options;
@@ -171,6 +278,15 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
   auto status = Impl::StatusPub::create(p, dds::kTopicMapStatus, dds::TopicQos::status());
   if (!status) return R::failure("status: " + status.error());
   n.status = std::move(status.value());
+  if (const MapConfig::Updates& u = map.config().updates; u.period_s > 0.0) {
+    // Twice the snapshot period: whatever a late joiner is handed starts
+    // with at most n - 1 deltas older than some snapshot, which it skips,
+    // and holds that snapshot with every delta after it.
+    auto updates = Impl::UpdatePub::create(p, dds::kTopicMapUpdates,
+                                           dds::TopicQos::latched(2 * u.snapshot_every));
+    if (!updates) return R::failure("updates: " + updates.error());
+    n.updates = std::move(updates.value());
+  }
   n.log->info("on DDS domain {} (profile {})", options.domain, options.dds_profile);
   return R(std::move(node));
 }
@@ -178,15 +294,24 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
 void MapNode::run(const std::atomic<bool>& stop) {
   Impl& n = *impl_;
   std::thread request_thread([&] { n.serve_requests(stop); });
+  const auto update_period = std::chrono::duration<double>(n.map->config().updates.period_s);
   auto last_status = Clock::now();
   auto last_report = Clock::now();
+  auto last_update = Clock::now();
+  auto last_update_report = Clock::now();
+  uint64_t reported_updates = 0;
   n.publish_status();
+  if (n.updates) n.publish_update();
   while (!stop) {
     const bool busy = n.ingest(10ms);
     const auto now = Clock::now();
     if (now - last_status > std::chrono::duration<double>(n.options.status_period_s)) {
       n.publish_status();
       last_status = now;
+    }
+    if (n.updates && now - last_update >= update_period) {
+      n.publish_update();
+      last_update = now;
     }
     if (busy && now - last_report > 5s) {
       const MapStats s = n.map->stats();
@@ -197,13 +322,30 @@ void MapNode::run(const std::atomic<bool>& stop) {
           s.tree_memory_bytes / 1e6, s.queued, s.reintegrations_completed);
       last_report = now;
     }
+    if (n.updates && now - last_update_report > 10s) {
+      const uint64_t published = n.published.sequence;
+      if (published != reported_updates) n.report_updates();
+      reported_updates = published;
+      last_update_report = now;
+    }
   }
   request_thread.join();
   // What DDS delivered before the stop belongs in the map that is saved next.
   while (n.ingest(0ms)) {
   }
+  if (n.updates) {
+    // The last publication must be the map that is saved: let the worker
+    // integrate what was just queued first.
+    if (!n.map->wait_idle(n.options.final_update_wait_s))
+      n.log->warn("integration still busy; the last map/updates lags the map");
+    n.publish_update();
+  }
   n.publish_status();
   (void)n.status->wait_for_acknowledgments(1s);
+  if (n.updates) {
+    if (Status acked = n.updates->wait_for_acknowledgments(2s); !acked)
+      n.log->warn("map/updates: not every reader acknowledged the last updates: {}", acked.error());
+  }
 }
 
 MapNodeCounters MapNode::counters() const {

@@ -19,6 +19,9 @@ struct MapNodeOptions {
   int32_t keyframe_history = 4096;
   double status_period_s = 1.0;
   std::string map_dir;  // where SAVE requests may write ("" = refused)
+  // At the stop, how long run() waits for the map's queued integration so
+  // that the last map/updates publication carries the final map.
+  double final_update_wait_s = 120.0;
 };
 
 struct MapNodeCounters {
@@ -29,12 +32,24 @@ struct MapNodeCounters {
   uint64_t requests = 0;
   uint64_t replies = 0;
   uint64_t requests_refused = 0;
+  // map/updates (config().updates):
+  uint64_t updates_published = 0;
+  uint64_t update_snapshots = 0;         // of updates_published
+  uint64_t update_publish_failures = 0;  // the next one is then a snapshot
+  uint64_t update_voxels = 0;            // occupied leaves in the last publication
+  uint64_t update_snapshot_bytes = 0;    // serialized (CDR) payload, all snapshots
+  uint64_t update_delta_bytes = 0;       // ... all deltas
+  double update_compute_ms = 0.0;        // total: leaves taken from the tree, sorted, diffed
+  double update_compute_max_ms = 0.0;    // the slowest publication
 };
 
 // The map server on DDS: slam/keyframes and slam/graph feed the
 // OccupancyMap (integration runs on the map's worker), map/request is
-// answered on a thread of its own with map/reply, and map/status carries
-// the counters (refusals by reason). DDS stays inside the .cpp.
+// answered on a thread of its own with map/reply, map/status carries the
+// counters (refusals by reason), and map/updates the occupied leaves for
+// viewers (MapUpdateRecord: deltas, every n-th a snapshot, transient-local
+// history of 2n so a late joiner always finds a snapshot and what follows
+// it). DDS stays inside the .cpp.
 class MapNode {
  public:
   static Result<std::unique_ptr<MapNode>> create(const MapNodeOptions& options, OccupancyMap& map);
@@ -42,8 +57,10 @@ class MapNode {
   MapNode(const MapNode&) = delete;
   MapNode& operator=(const MapNode&) = delete;
 
-  // Serves until `stop`; calling thread (feeds the map), plus the request
-  // thread it starts and joins.
+  // Serves until `stop`; calling thread (feeds the map and publishes
+  // map/updates), plus the request thread it starts and joins. After the
+  // stop it takes what DDS still delivered, waits for the map to integrate
+  // it (final_update_wait_s) and publishes the final map/updates.
   void run(const std::atomic<bool>& stop);
 
   MapNodeCounters counters() const;

@@ -45,3 +45,18 @@ set_target_properties(map_query_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                                                      ${PROJECT_BINARY_DIR}/benchmarks)
 add_dependencies(map_query_benchmark map_server slam_server sensor_agent)
 rgbd_set_warnings(map_query_benchmark)
+
+# viewer_load_benchmark: SLAM throughput with 0 and with 8 slam_viewer
+# processes attached (each with a WebSocket client), real processes.
+find_package(Boost 1.74 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+add_executable(viewer_load_benchmark viewer_load_benchmark.cpp)
+target_link_libraries(viewer_load_benchmark PRIVATE Boost::headers nlohmann_json::nlohmann_json
+                                                    CLI11::CLI11 Threads::Threads)
+target_include_directories(viewer_load_benchmark PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(viewer_load_benchmark
+  PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RGBD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+set_target_properties(viewer_load_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                       ${PROJECT_BINARY_DIR}/benchmarks)
+add_dependencies(viewer_load_benchmark map_server slam_server sensor_agent slam_viewer)
+rgbd_set_warnings(viewer_load_benchmark)

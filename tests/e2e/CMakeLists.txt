@@ -52,3 +52,25 @@ rgbd_add_test(map_pipeline_test
   SERIAL)
 target_compile_definitions(map_pipeline_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(map_pipeline_test slam_server sensor_agent map_server)
+
+# map/updates: agent -> slam_server -> map_server with a viewer-like reader
+# from the start and one joining late; both must end at the saved map.
+rgbd_add_test(map_updates_test
+  SOURCES map_updates_test.cpp
+  LIBS rgbd_map_core rgbd_dds rgbd_wire
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(map_updates_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(map_updates_test slam_server sensor_agent map_server)
+
+# The viewer's page in headless Chromium (chromedriver) during a real run:
+# two viewer processes, three browsers, a late page and a late viewer.
+find_package(Boost 1.74 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+rgbd_add_test(viewer_browser_test
+  SOURCES viewer_browser_test.cpp
+  LIBS rgbd_common Boost::headers nlohmann_json::nlohmann_json
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(viewer_browser_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(viewer_browser_test slam_server sensor_agent map_server slam_viewer)

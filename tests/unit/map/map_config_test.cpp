@@ -19,6 +19,8 @@ TEST(MapConfig, ShippedConfigLoadsAndEqualsTheDefaults) {
   EXPECT_EQ(defaults->sensor_model.clamping_min, 0.12);
   EXPECT_EQ(defaults->sensor_model.clamping_max, 0.97);
   EXPECT_TRUE(defaults->tree.discretize);
+  EXPECT_EQ(defaults->updates.period_s, 0.5);
+  EXPECT_EQ(defaults->updates.snapshot_every, 16);
 }
 
 TEST(MapConfig, RejectsUnknownKeysAndBadRanges) {
@@ -47,11 +49,33 @@ TEST(MapConfig, RejectsUnknownKeysAndBadRanges) {
   EXPECT_FALSE(MapConfig::load("/nonexistent/map_server.yaml").ok());
 }
 
+TEST(MapConfig, UpdatesSectionIsValidated) {
+  auto off = MapConfig::from_yaml(YAML::Load("updates: {period_s: 0, snapshot_every: 1}"));
+  ASSERT_TRUE(off.ok()) << off.error();
+  EXPECT_EQ(off->updates.period_s, 0.0);
+  EXPECT_EQ(off->updates.snapshot_every, 1);
+
+  auto bad = MapConfig::from_yaml(YAML::Load("updates: {period_s: -1, snapshot_every: 0}"));
+  ASSERT_FALSE(bad.ok());
+  for (const char* key : {"updates.period_s", "updates.snapshot_every"})
+    EXPECT_NE(bad.error().find(key), std::string::npos) << key << " in " << bad.error();
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("updates: {period_s: .nan}")).ok());
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("updates: {period_s: .inf}")).ok());
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("updates: {snapshot_every: 100000}")).ok());
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("updates: {snapshot_every: 2.5}")).ok());
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("updates: {snapshot_every: -3}")).ok());
+  auto unknown = MapConfig::from_yaml(YAML::Load("updates: {period: 1}"));
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.error().find("updates.period: unknown key"), std::string::npos)
+      << unknown.error();
+}
+
 TEST(MapConfig, ReadsOverrides) {
   auto config = MapConfig::from_yaml(
       YAML::Load("tree: {resolution_m: 0.01, discretize: false}\n"
                  "sensor: {pixel_step: 4}\nreintegration: {translation_m: 0.05}\n"
-                 "autosave: {path: /tmp/m.bt, period_s: 30}"));
+                 "autosave: {path: /tmp/m.bt, period_s: 30}\n"
+                 "updates: {period_s: 2, snapshot_every: 4}"));
   ASSERT_TRUE(config.ok()) << config.error();
   EXPECT_EQ(config->tree.resolution_m, 0.01);
   EXPECT_FALSE(config->tree.discretize);
@@ -59,6 +83,8 @@ TEST(MapConfig, ReadsOverrides) {
   EXPECT_EQ(config->reintegration.translation_m, 0.05);
   EXPECT_EQ(config->reintegration.rotation_deg, 1.0);  // untouched keys keep their defaults
   EXPECT_EQ(config->autosave.path, "/tmp/m.bt");
+  EXPECT_EQ(config->updates.period_s, 2.0);
+  EXPECT_EQ(config->updates.snapshot_every, 4);
   // What to_yaml writes reads back as the same configuration.
   auto again = MapConfig::from_yaml(YAML::Load(config->to_yaml()));
   ASSERT_TRUE(again.ok()) << again.error();

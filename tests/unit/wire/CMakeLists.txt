@@ -1,1 +1,2 @@
-rgbd_add_test(wire_messages_test SOURCES messages_test.cpp LIBS rgbd_wire LABELS wire)
+rgbd_add_test(wire_messages_test SOURCES messages_test.cpp map_messages_test.cpp LIBS rgbd_wire
+  LABELS wire)

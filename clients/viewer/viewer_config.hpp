@@ -1,0 +1,50 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <yaml-cpp/yaml.h>
+
+#include "common/result.hpp"
+
+namespace rgbd::viewer {
+
+// Every setting of slam_viewer. The defaults are the built-in configuration;
+// deploy/config/slam_viewer.yaml lists them (a test keeps the two equal).
+struct ViewerConfig {
+  std::string name = "slam_viewer";  // shown in the page; tells several viewers apart
+
+  struct Http {
+    std::string bind_address = "127.0.0.1";  // 0.0.0.0 to serve other machines
+    int port = 8080;                         // 0: any free port (logged)
+    std::string web_root;  // "" = the repository's clients/viewer/web (set at build time)
+  } http;
+
+  struct Dds {
+    std::string xml;  // "" = the repository's deploy/dds/one_host.xml
+    std::string profile = "rgbd_one_host";
+    uint32_t domain = 0;
+    int keyframe_history = 4096;  // as the SLAM server keeps
+  } dds;
+
+  struct Cloud {
+    int pixel_step = 8;        // every n-th pixel and row of a keyframe: 80x60 points at VGA
+    double max_range_m = 4.0;  // farther points are left out
+  } cloud;
+
+  struct Browsers {
+    int max_queue_mb = 16;           // a browser further behind gets a fresh snapshot
+    double counters_period_s = 1.0;  // `counters` message period
+    uint64_t max_poses = 200000;     // trajectory kept for late browsers (~2 h at 30 Hz)
+  } browsers;
+
+  static Result<ViewerConfig> load(const std::string& path);
+  static Result<ViewerConfig> from_yaml(const YAML::Node& root);
+  Status validate() const;
+  std::string to_yaml() const;
+
+  std::string web_root_path() const;
+  std::string dds_xml_path() const;
+};
+
+}  // namespace rgbd::viewer

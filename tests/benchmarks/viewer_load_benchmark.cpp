@@ -1,0 +1,227 @@
+// SLAM throughput with 0 and with N viewers attached (issue: viewers must not
+// slow the SLAM). Each run is the real chain on one host: sensor_agent
+// replaying a recording of fr1_xyz at the reliable pace (the next frame goes
+// as soon as the server acknowledges, so the agent's rate is the server's
+// throughput), slam_server --dds, map_server, and N slam_viewer processes,
+// each with one WebSocket client reading every message as a browser does.
+// Reports frames/s (median of the repetitions) and the ratio to 0 viewers,
+// plus what the viewers cost and received.
+// Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "tests/process_util.hpp"
+#include "tests/web_client.hpp"
+#include "tests/webdriver.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using rgbd::test::ChildProcess;
+
+const std::string kBin = RGBD_BIN_DIR;
+const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// CPU seconds (user + system) a running process has used so far.
+double cpu_seconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(in, line);
+  const size_t close = line.rfind(')');
+  if (close == std::string::npos) return 0.0;
+  std::istringstream rest(line.substr(close + 2));
+  std::string field;
+  double utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stod(field);
+    if (i == 15) stime = std::stod(field);
+  }
+  return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+double agent_value(const std::string& output, const std::string& key) {
+  std::smatch m;
+  if (std::regex_search(output, m, std::regex(key + "=([0-9.]+)"))) return std::stod(m[1]);
+  return -1.0;
+}
+
+struct RunResult {
+  double fps = 0.0;
+  double viewer_cpu_ms_per_frame = 0.0;  // all viewers together
+  uint64_t browser_messages = 0;         // all WebSocket clients together
+  uint64_t browser_bytes = 0;
+  uint64_t min_viewer_poses = 0;  // the viewer that received the fewest poses
+  uint64_t min_viewer_voxels = 0;
+  bool ok = false;
+};
+
+RunResult run_once(int viewers, const std::string& recording, int frames, const fs::path& dir,
+                   int run_id) {
+  RunResult r;
+  const std::string domain = std::to_string(190 + run_id % 10);
+  const std::string tag = std::to_string(run_id);
+  ChildProcess mapper({kBin + "/map_server", "--domain", domain, "--dds-xml", kXml},
+                      (dir / ("map_" + tag + ".log")).string());
+  ChildProcess server({kBin + "/slam_server", "--dds", "--domain", domain, "--dds-xml", kXml,
+                       "--trajectory", (dir / ("trajectory_" + tag + ".txt")).string()},
+                      (dir / ("server_" + tag + ".log")).string());
+  std::vector<std::unique_ptr<ChildProcess>> viewer_processes;
+  std::vector<uint16_t> ports;
+  for (int i = 0; i < viewers; ++i) {
+    ports.push_back(rgbd::test::free_tcp_port());
+    viewer_processes.push_back(std::make_unique<ChildProcess>(
+        std::vector<std::string>{kBin + "/slam_viewer", "--name", "v" + std::to_string(i), "--port",
+                                 std::to_string(ports.back()), "--domain", domain, "--dds-xml",
+                                 kXml, "--log-level", "warn"},
+        (dir / ("viewer_" + tag + "_" + std::to_string(i) + ".log")).string()));
+  }
+  for (uint16_t port : ports) {
+    for (int i = 0; i < 200 && rgbd::test::http_get(port, "/api/state").status != 200; ++i)
+      std::this_thread::sleep_for(50ms);
+  }
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> messages{0}, bytes{0};
+  std::vector<std::thread> browsers;
+  for (uint16_t port : ports) {
+    browsers.emplace_back([&, port] {
+      rgbd::test::WebSocketClient ws;
+      if (!ws.connect(port)) return;
+      while (!stop) {
+        auto m = ws.read(200ms);
+        if (ws.closed()) return;
+        if (!m) continue;
+        ++messages;
+        bytes += m->bytes.size();
+      }
+    });
+  }
+  std::vector<double> cpu_before;
+  for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
+
+  ChildProcess agent(
+      {kBin + "/sensor_agent", "--source", "recording:" + recording, "--pace", "reliable",
+       "--max-frames", std::to_string(frames), "--domain", domain, "--dds-xml", kXml},
+      (dir / ("agent_" + tag + ".log")).string());
+  const int agent_rc = agent.wait(300s);
+  const int server_rc = server.wait(120s);
+  r.fps = agent_value(agent.output(), "fps");
+  std::this_thread::sleep_for(1500ms);  // the last map update (0.5 s period) reaches the viewers
+  double viewer_cpu = 0.0;
+  r.min_viewer_poses = viewers > 0 ? UINT64_MAX : 0;
+  r.min_viewer_voxels = viewers > 0 ? UINT64_MAX : 0;
+  for (size_t i = 0; i < viewer_processes.size(); ++i) {
+    viewer_cpu += cpu_seconds(viewer_processes[i]->pid()) - cpu_before[i];
+    const auto state =
+        nlohmann::json::parse(rgbd::test::http_get(ports[i], "/api/state").body, nullptr, false);
+    if (state.is_discarded()) continue;
+    r.min_viewer_poses = std::min<uint64_t>(r.min_viewer_poses, state["poses"].get<uint64_t>());
+    r.min_viewer_voxels = std::min<uint64_t>(r.min_viewer_voxels, state["voxels"].get<uint64_t>());
+  }
+  r.viewer_cpu_ms_per_frame = frames > 0 ? 1000.0 * viewer_cpu / frames : 0.0;
+  stop = true;
+  for (auto& t : browsers) t.join();
+  r.browser_messages = messages;
+  r.browser_bytes = bytes;
+  for (auto& v : viewer_processes) {
+    v->signal(SIGTERM);
+    v->wait(10s);
+  }
+  mapper.signal(SIGTERM);
+  mapper.wait(60s);
+  r.ok = agent_rc == 0 && server_rc == 0 && r.fps > 0;
+  if (!r.ok)
+    std::fprintf(stderr, "run %d failed (agent %d, server %d):\n%s\n%s\n", run_id, agent_rc,
+                 server_rc, agent.output().c_str(), server.output().c_str());
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string dataset = std::string(RGBD_SOURCE_DIR) + "/../shared/data/rgbd_dataset_freiburg1_xyz";
+  int viewers = 8;
+  int repetitions = 3;
+  int frames = 200;
+  CLI::App app{"SLAM throughput over DDS with 0 and with N slam_viewer processes attached"};
+  app.add_option("--dataset", dataset, "TUM folder")->capture_default_str();
+  app.add_option("--viewers", viewers, "viewer processes of the loaded runs")
+      ->capture_default_str();
+  app.add_option("--repetitions", repetitions, "runs of each case")->capture_default_str();
+  app.add_option("--frames", frames, "frames per run")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  if (!fs::is_directory(dataset)) {
+    std::fprintf(stderr, "viewer_load_benchmark: no dataset at %s\n", dataset.c_str());
+    return 2;
+  }
+  const fs::path dir = fs::temp_directory_path() / ("viewer_load_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string recording = (dir / "fr1.rgbdrec").string();
+
+  // One recording, so every run sends the same bytes and the agent costs
+  // ~1 ms per frame (no PNG decoding) on the shared two cores.
+  std::fprintf(stderr, "recording %d frames of %s ...\n", frames, dataset.c_str());
+  {
+    ChildProcess server({kBin + "/slam_server", "--dds", "--domain", "189", "--dds-xml", kXml,
+                         "--trajectory", (dir / "warmup.txt").string()},
+                        (dir / "warmup_server.log").string());
+    ChildProcess agent(
+        {kBin + "/sensor_agent", "--source", "tum:" + dataset, "--pace", "reliable", "--max-frames",
+         std::to_string(frames), "--record", recording, "--domain", "189", "--dds-xml", kXml},
+        (dir / "warmup_agent.log").string());
+    if (agent.wait(300s) != 0 || server.wait(120s) != 0) {
+      std::fprintf(stderr, "recording failed:\n%s\n", agent.output().c_str());
+      return 1;
+    }
+  }
+
+  std::vector<double> fps[2];
+  RunResult last[2];
+  int run_id = 0;
+  for (int rep = 0; rep < repetitions; ++rep) {
+    for (int c = 0; c < 2; ++c) {
+      const int n = c == 0 ? 0 : viewers;
+      const RunResult r = run_once(n, recording, frames, dir, run_id++);
+      if (!r.ok) return 1;
+      std::fprintf(stderr, "  repetition %d, %d viewers: %.1f frames/s\n", rep + 1, n, r.fps);
+      fps[c].push_back(r.fps);
+      last[c] = r;
+    }
+  }
+  const double base = median(fps[0]), loaded = median(fps[1]);
+  std::printf(
+      "viewers  frames/s (median of %d)  ratio  viewer CPU ms/frame (all)  "
+      "browser msgs  browser MB  min poses/viewer  min voxels/viewer\n",
+      repetitions);
+  for (int c = 0; c < 2; ++c) {
+    const RunResult& r = last[c];
+    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu\n",
+                c == 0 ? 0 : viewers, median(fps[c]), median(fps[c]) / base,
+                r.viewer_cpu_ms_per_frame, static_cast<unsigned long long>(r.browser_messages),
+                r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
+                static_cast<unsigned long long>(r.min_viewer_voxels));
+  }
+  std::printf("throughput ratio with %d viewers: %.3f\n", viewers, loaded / base);
+  fs::remove_all(dir);
+  return 0;
+}

@@ -16,6 +16,8 @@ struct ProcessStatusRecord {
   uint64_t frames_out = 0;
   uint64_t dropped = 0;
   std::map<std::string, uint64_t> rejected;
+  // Notable events by name (a frame source lost, a new stream), counted.
+  std::map<std::string, uint64_t> events;
 
   uint64_t rejected_total() const {
     uint64_t n = 0;

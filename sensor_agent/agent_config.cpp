@@ -40,6 +40,7 @@ void top_fields(Visitor& v, AgentConfig& c) {
   v.field("status_period_s", c.status_period_s);
   v.field("progress_period_s", c.progress_period_s);
   v.field("max_frames", c.max_frames);
+  v.field("start_frame", c.start_frame);
   v.field("loop", c.loop);
   v.field("record", c.record);
 }

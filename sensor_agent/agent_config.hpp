@@ -72,8 +72,11 @@ struct AgentConfig {
   double status_period_s = 1.0;    // agent/status period
   double progress_period_s = 2.0;  // progress log line period
   uint64_t max_frames = 0;         // stop after this many frames sent; 0 = until the source ends
-  bool loop = false;               // start the source again at its end (not for a device)
-  std::string record;              // write what is sent to this recording file; "" = off
+  // Skip the source's first n frames (resume a replay after a restart); their
+  // sequence numbers stay used, so the first frame sent has seq n.
+  uint64_t start_frame = 0;
+  bool loop = false;   // start the source again at its end (not for a device)
+  std::string record;  // write what is sent to this recording file; "" = off
 
   struct Dds {
     std::string xml;  // "" = the repository's deploy/dds/one_host.xml

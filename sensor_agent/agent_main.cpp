@@ -83,6 +83,8 @@ int main(int argc, char** argv) {
       app.add_option("--jpeg-quality", cli.jpeg_quality, "colour JPEG quality 1..100");
   auto* o_record = app.add_option("--record", cli.record, "write what is sent to this recording");
   auto* o_max = app.add_option("--max-frames", cli.max_frames, "stop after N frames (0 = all)");
+  auto* o_start = app.add_option("--start-frame", cli.start_frame,
+                                 "skip the source's first N frames (resume a replay)");
   auto* o_loop = app.add_flag("--loop", cli.loop, "start the source again at its end");
   auto* o_frames = app.add_option("--frames", cli.synthetic.frames, "synthetic: frames per pass");
   auto* o_seed = app.add_option("--seed", cli.synthetic.seed, "synthetic: scene seed");
@@ -130,6 +132,7 @@ int main(int argc, char** argv) {
   if (given(o_quality)) config.jpeg_quality = cli.jpeg_quality;
   if (given(o_record)) config.record = cli.record;
   if (given(o_max)) config.max_frames = cli.max_frames;
+  if (given(o_start)) config.start_frame = cli.start_frame;
   if (given(o_loop)) config.loop = cli.loop;
   if (given(o_frames)) config.synthetic.frames = cli.synthetic.frames;
   if (given(o_seed)) config.synthetic.seed = cli.synthetic.seed;

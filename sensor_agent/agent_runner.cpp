@@ -80,6 +80,7 @@ AgentRunner::Options AgentRunner::options_from(const AgentConfig& config) {
   o.status_period_s = config.status_period_s;
   o.progress_period_s = config.progress_period_s;
   o.max_frames = config.max_frames;
+  o.start_frame = config.start_frame;
   return o;
 }
 
@@ -133,6 +134,20 @@ Status AgentRunner::stream() {
                                "profile? match_timeout_s 0 does not wait)");
     }
     logger()->info("{} frame subscriber(s) matched", link_.subscribers());
+  }
+
+  if (options_.start_frame > 0) {
+    logger()->info("skipping the source's first {} frames", options_.start_frame);
+    StageTimings skipped;
+    for (uint64_t i = 0; i < options_.start_frame; ++i) {
+      if (stop_requested()) {
+        stats_.stop_reason = "stopped by signal";
+        return Status::success();
+      }
+      if (producer_.next(skipped).kind == ProducedItem::Kind::kEnd)
+        return Status::failure("the source ended within the " +
+                               std::to_string(options_.start_frame) + " frames to skip");
+    }
   }
 
   start_ = Clock::now();
@@ -243,8 +258,10 @@ void AgentRunner::take_ack(const FrameAckInfo& ack, uint64_t sent) {
 }
 
 Status AgentRunner::wait_for_window(uint64_t seq) {
-  // seq frames (0 .. seq-1) are out; those after last_acked_ are in flight.
-  const auto in_flight = [&] { return last_acked_ ? seq - *last_acked_ - 1 : seq; };
+  // Frames first_seq_ .. seq-1 are out (the first one sent need not be 0:
+  // --start-frame); those after last_acked_ are in flight.
+  if (!first_seq_) first_seq_ = seq;
+  const auto in_flight = [&] { return last_acked_ ? seq - *last_acked_ - 1 : seq - *first_seq_; };
   const uint64_t window = static_cast<uint64_t>(options_.ack_window);
   while (auto ack = link_.next_ack(milliseconds(0))) take_ack(*ack, seq);
   while (in_flight() >= window) {

@@ -63,7 +63,8 @@ class AgentRunner {
     std::chrono::milliseconds finish_timeout{30'000};
     double status_period_s = 1.0;
     double progress_period_s = 2.0;
-    uint64_t max_frames = 0;  // 0 = no limit
+    uint64_t max_frames = 0;   // 0 = no limit
+    uint64_t start_frame = 0;  // source frames skipped before the first one sent
   };
   static Options options_from(const AgentConfig& config);
 
@@ -104,6 +105,7 @@ class AgentRunner {
   StageTimings stages_;
 
   std::optional<uint64_t> last_acked_;
+  std::optional<uint64_t> first_seq_;  // of the first frame sent (reliable pace)
   Clock::time_point last_ack_progress_;
   std::optional<Clock::time_point> start_;
   double start_cpu_ = 0.0;

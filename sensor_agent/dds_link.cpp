@@ -1,6 +1,8 @@
 #include "sensor_agent/dds_link.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <random>
 #include <utility>
 
 #include "common/dds/frame_messages.hpp"
@@ -15,6 +17,17 @@ namespace rgbd::agent {
 
 namespace {
 
+// Random, non-zero: two runs of an agent never share one.
+uint64_t new_stream_id() {
+  std::random_device device;
+  std::mt19937_64 engine(
+      (uint64_t{device()} << 32) ^ device() ^
+      static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()));
+  uint64_t id = 0;
+  while (id == 0) id = engine();
+  return id;
+}
+
 using FramePublisher = dds::Publisher<rgbd_msg::RgbdFramePubSubType>;
 using EndPublisher = dds::Publisher<rgbd_msg::EndOfStreamPubSubType>;
 using StatusPublisher = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
@@ -28,13 +41,23 @@ class DdsLink : public FrameLink {
   size_t subscribers() const override { return frames_->matched_count(); }
 
   Status send(const codec::EncodedFrame& frame) override {
-    return frames_->publish(dds::to_msg(frame));
+    rgbd_msg::RgbdFrame msg = dds::to_msg(frame);
+    msg.stream_id(stream_id_);
+    return frames_->publish(msg);
   }
 
   std::optional<FrameAckInfo> next_ack(std::chrono::milliseconds timeout) override {
     if (!acks_) return std::nullopt;
-    auto msg = acks_->take(timeout);
-    if (!msg) return std::nullopt;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::optional<rgbd_msg::FrameAck> msg;
+    // The latched ack of an earlier run (this agent restarted) is not ours.
+    while (!msg || msg->stream_id() != stream_id_) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      msg = acks_->take(std::max(left, std::chrono::milliseconds(0)));
+      if (!msg) return std::nullopt;
+      if (msg->stream_id() != stream_id_) ++foreign_acks_;
+    }
     FrameAckInfo ack;
     ack.seq = msg->seq();
     ack.frames_consumed = msg->frames_consumed();
@@ -50,6 +73,7 @@ class DdsLink : public FrameLink {
     rgbd_msg::EndOfStream end;
     end.frame_count(frame_count);
     end.last_seq(last_seq);
+    end.stream_id(stream_id_);
     return end_->publish(end);
   }
 
@@ -72,6 +96,9 @@ class DdsLink : public FrameLink {
 
   std::string describe() const override { return description_; }
 
+  uint64_t stream_id_ = 0;
+  uint64_t foreign_acks_ = 0;
+
   std::unique_ptr<dds::Participant> participant_;
   std::unique_ptr<FramePublisher> frames_;
   std::unique_ptr<EndPublisher> end_;
@@ -92,8 +119,9 @@ Result<std::unique_ptr<FrameLink>> create_dds_link(const DdsLinkOptions& options
   link->participant_ = std::move(participant.value());
   dds::Participant& p = *link->participant_;
 
-  const dds::TopicQos frame_qos = options.replay ? dds::TopicQos::replay(options.replay_depth)
-                                                 : dds::TopicQos::live(options.live_depth);
+  const dds::TopicQos frame_qos = (options.replay ? dds::TopicQos::replay(options.replay_depth)
+                                                  : dds::TopicQos::live(options.live_depth))
+                                      .with_liveliness(dds::kFramesLiveliness);
   auto frames = FramePublisher::create(p, dds::kTopicFrames, frame_qos);
   if (!frames) return R::failure(std::string(dds::kTopicFrames) + ": " + frames.error());
   link->frames_ = std::move(frames.value());
@@ -108,6 +136,7 @@ Result<std::unique_ptr<FrameLink>> create_dds_link(const DdsLinkOptions& options
     if (!acks) return R::failure(std::string(dds::kTopicFrameAck) + ": " + acks.error());
     link->acks_ = std::move(acks.value());
   }
+  link->stream_id_ = new_stream_id();
   link->description_ = "DDS domain " + std::to_string(options.domain) + ", profile '" +
                        options.profile + "' (" + options.xml + "), " + dds::kTopicFrames + " " +
                        (options.replay ? "replay (reliable)" : "live (best effort)") +

@@ -172,6 +172,11 @@ int run_dds(const Options& options, const rgbd::slam::SlamConfig& config) {
                static_cast<unsigned long long>(c.graphs_published),
                c.end_of_stream ? "received" : "not received",
                static_cast<unsigned long long>(c.expected_frames));
+  std::fprintf(stderr, "DDS streams: %llu agent stream(s), %llu lost without an end of stream\n",
+               static_cast<unsigned long long>(
+                   status.events.count("streams") ? status.events.at("streams") : 0),
+               static_cast<unsigned long long>(
+                   status.events.count("agent_lost") ? status.events.at("agent_lost") : 0));
   if (!ran) {
     // Stopped (systemctl stop, Ctrl-C) before any stream came: nothing to write, not a failure.
     if (g_stop) {

@@ -31,6 +31,7 @@ foreach(area common sources codecs dds wire recording agent eval backend slam no
   endif()
 endforeach()
 add_subdirectory(e2e)
+add_subdirectory(security)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt AND RGBD_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()

@@ -38,9 +38,12 @@ std::array<float, 7> pose_floats(const Pose& pose) {
 json status_json(const ProcessStatusRecord& s) {
   json rejected = json::object();
   for (const auto& [reason, n] : s.rejected) rejected[reason] = n;
-  return {{"type", "status"},         {"process", s.process},       {"stamp_ns", s.stamp_ns},
-          {"frames_in", s.frames_in}, {"frames_out", s.frames_out}, {"dropped", s.dropped},
-          {"rejected", rejected}};
+  json events = json::object();
+  for (const auto& [name, n] : s.events) events[name] = n;
+  return {{"type", "status"},           {"process", s.process},
+          {"stamp_ns", s.stamp_ns},     {"frames_in", s.frames_in},
+          {"frames_out", s.frames_out}, {"dropped", s.dropped},
+          {"rejected", rejected},       {"events", events}};
 }
 
 std::shared_ptr<const WireMessage> make_message(uint64_t seq, bool binary, std::string bytes) {

@@ -26,6 +26,7 @@ struct EncodedFrame {
   DepthCodec depth_codec = DepthCodec::kZstd;
   std::vector<uint8_t> depth;
   float sharpness = 0.0f;  // the agent's score; higher is sharper, 0 = not computed
+  uint64_t stream_id = 0;  // the agent run that sent it (0 = not from the wire)
 };
 
 struct FrameEncoding {

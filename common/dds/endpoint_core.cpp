@@ -77,6 +77,12 @@ void apply_common(const TopicQos& qos, Qos& q) {
       break;
   }
   q.reliability().max_blocking_time = to_duration(qos.max_blocking);
+  if (qos.liveliness.count() > 0) {
+    q.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
+    q.liveliness().lease_duration = to_duration(qos.liveliness);
+    // Four announcements per lease: one lost heartbeat is not a death.
+    q.liveliness().announcement_period = to_duration(qos.liveliness / 4);
+  }
 }
 
 // Matched-count bookkeeping for both listeners.
@@ -220,6 +226,12 @@ class ReaderImpl : public fdds::DataReaderListener {
   void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus& status) override {
     lost_.store(static_cast<uint64_t>(status.total_count));
   }
+  void on_liveliness_changed(fdds::DataReader*,
+                             const fdds::LivelinessChangedStatus& status) override {
+    alive_.store(status.alive_count < 0 ? 0 : static_cast<size_t>(status.alive_count));
+    if (status.not_alive_count_change > 0)
+      liveliness_lost_.fetch_add(static_cast<uint64_t>(status.not_alive_count_change));
+  }
 
   // Fast DDS holds the reader's own lock while it calls on_data_available,
   // and take_next_sample needs that lock: blocking on drain_mutex_ here
@@ -254,6 +266,8 @@ class ReaderImpl : public fdds::DataReaderListener {
   std::atomic<bool> pending_{false};  // a drain() found drain_mutex_ busy
   std::atomic<uint64_t> received_{0};
   std::atomic<uint64_t> lost_{0};
+  std::atomic<size_t> alive_{0};
+  std::atomic<uint64_t> liveliness_lost_{0};
   MatchCounter matched_;
 };
 
@@ -279,7 +293,8 @@ Result<std::unique_ptr<ReaderCore>> ReaderCore::create(Participant& participant,
     impl->reader_ = participant.impl()->subscriber()->create_datareader(
         *topic, q, impl.get(),
         fdds::StatusMask::data_available()
-            << fdds::StatusMask::subscription_matched() << fdds::StatusMask::sample_lost());
+            << fdds::StatusMask::subscription_matched() << fdds::StatusMask::sample_lost()
+            << fdds::StatusMask::liveliness_changed());
   }
   if (impl->reader_ == nullptr) {
     return R::failure("cannot create DataReader on " + topic_name);
@@ -299,6 +314,12 @@ uint64_t ReaderCore::received() const {
 }
 uint64_t ReaderCore::lost() const {
   return impl_->lost_.load();
+}
+size_t ReaderCore::alive_writers() const {
+  return impl_->alive_.load();
+}
+uint64_t ReaderCore::liveliness_lost() const {
+  return impl_->liveliness_lost_.load();
 }
 
 }  // namespace rgbd::dds::detail

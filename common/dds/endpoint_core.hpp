@@ -75,6 +75,10 @@ class ReaderCore {
   uint64_t received() const;
   // Samples DDS reports lost (gaps in best-effort streams). Any thread.
   uint64_t lost() const;
+  // Writers alive now, and how often one was declared not alive (its
+  // liveliness lease passed), for topics with TopicQos::liveliness.
+  size_t alive_writers() const;
+  uint64_t liveliness_lost() const;
 
  private:
   explicit ReaderCore(std::unique_ptr<ReaderImpl> impl);

@@ -1,7 +1,9 @@
 #include "common/dds/frame_messages.hpp"
 
+#include <map>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace rgbd::dds {
 
@@ -88,6 +90,7 @@ rgbd_msg::RgbdFrame frame_to_msg(Frame&& frame) {
   msg.depth_codec(to_msg(frame.depth_codec));
   msg.depth(std::forward<Frame>(frame).depth);
   msg.sharpness(frame.sharpness);
+  msg.stream_id(frame.stream_id);
   return msg;
 }
 
@@ -108,6 +111,7 @@ Result<codec::EncodedFrame> frame_from_msg(Msg&& msg) {
   frame.depth_codec = *depth_codec;
   frame.depth = std::forward<Msg>(msg).depth();
   frame.sharpness = msg.sharpness();
+  frame.stream_id = msg.stream_id();
   return frame;
 }
 
@@ -133,12 +137,17 @@ rgbd_msg::ProcessStatus to_msg(const ProcessStatusRecord& status) {
   msg.frames_in(status.frames_in);
   msg.frames_out(status.frames_out);
   msg.dropped(status.dropped);
-  for (const auto& [reason, count] : status.rejected) {
-    rgbd_msg::RejectCount r;
-    r.reason(reason);
-    r.count(count);
-    msg.rejected().push_back(std::move(r));
-  }
+  auto counts = [](const std::map<std::string, uint64_t>& from,
+                   std::vector<rgbd_msg::RejectCount>& to) {
+    for (const auto& [name, count] : from) {
+      rgbd_msg::RejectCount r;
+      r.reason(name);
+      r.count(count);
+      to.push_back(std::move(r));
+    }
+  };
+  counts(status.rejected, msg.rejected());
+  counts(status.events, msg.events());
   return msg;
 }
 
@@ -150,6 +159,7 @@ ProcessStatusRecord from_msg(const rgbd_msg::ProcessStatus& msg) {
   status.frames_out = msg.frames_out();
   status.dropped = msg.dropped();
   for (const auto& r : msg.rejected()) status.rejected[r.reason()] += r.count();
+  for (const auto& e : msg.events()) status.events[e.reason()] += e.count();
   return status;
 }
 

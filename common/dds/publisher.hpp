@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "common/dds/checked_type.hpp"
 #include "common/dds/endpoint_core.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/qos.hpp"
@@ -22,7 +23,8 @@ class Publisher {
   // Creates the topic's DataWriter with `qos`. Start-up thread.
   static Result<std::unique_ptr<Publisher>> create(Participant& participant,
                                                    const std::string& topic, const TopicQos& qos) {
-    auto core = detail::WriterCore::create(participant, topic, new PubSubType(), qos);
+    auto core =
+        detail::WriterCore::create(participant, topic, new detail::CheckedType<PubSubType>(), qos);
     if (!core) return Result<std::unique_ptr<Publisher>>::failure(core.error());
     return Result<std::unique_ptr<Publisher>>(
         std::unique_ptr<Publisher>(new Publisher(std::move(core.value()))));

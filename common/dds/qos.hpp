@@ -34,22 +34,38 @@ struct TopicQos {
   int32_t depth = 2;
   // How long a reliable write may block on a full history before failing.
   std::chrono::milliseconds max_blocking{5000};
+  // > 0: automatic liveliness with this lease on writer and reader, so the
+  // reader learns within the lease that a writer's process died (kill -9,
+  // power loss) instead of after the participant lease (20 s). Both sides
+  // of a topic must use it (a reader asking for it does not match a writer
+  // without it).
+  std::chrono::milliseconds liveliness{0};
 
-  static TopicQos live(int32_t depth = 2) { return {QosKind::kLive, depth, {}}; }
+  TopicQos with_liveliness(std::chrono::milliseconds lease) const {
+    TopicQos q = *this;
+    q.liveliness = lease;
+    return q;
+  }
+
+  static TopicQos live(int32_t depth = 2) { return {QosKind::kLive, depth, {}, {}}; }
   static TopicQos replay(int32_t max_samples = 16,
                          std::chrono::milliseconds max_blocking = std::chrono::seconds(10)) {
-    return {QosKind::kReplay, max_samples, max_blocking};
+    return {QosKind::kReplay, max_samples, max_blocking, {}};
   }
   static TopicQos latched(int32_t depth) {
-    return {QosKind::kLatched, depth, std::chrono::milliseconds(5000)};
+    return {QosKind::kLatched, depth, std::chrono::milliseconds(5000), {}};
   }
-  static TopicQos status() { return {QosKind::kStatus, 1, std::chrono::milliseconds(1000)}; }
+  static TopicQos status() { return {QosKind::kStatus, 1, std::chrono::milliseconds(1000), {}}; }
   // The depth must exceed the replies written between two heartbeats (100 ms)
   // to every client (each reads all replies): 8 clients at ~6000 replies/s
   // lost 1 of 16 000 with 256.
   static TopicQos service(int32_t depth = 1024) {
-    return {QosKind::kService, depth, std::chrono::milliseconds(1000)};
+    return {QosKind::kService, depth, std::chrono::milliseconds(1000), {}};
   }
 };
+
+// rgbd/frames: the agent's writer and the SLAM server's reader share this
+// liveliness lease, so a dead agent is noticed within a second.
+inline constexpr std::chrono::milliseconds kFramesLiveliness{1000};
 
 }  // namespace rgbd::dds

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "common/bounded_queue.hpp"
+#include "common/dds/checked_type.hpp"
 #include "common/dds/endpoint_core.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/qos.hpp"
@@ -45,8 +46,8 @@ class Subscriber {
     Subscriber* self = sub.get();
     detail::ReaderSink sink;
     sink.accept = [self](void* sample) { self->accept(std::move(*static_cast<Sample*>(sample))); };
-    auto core =
-        detail::ReaderCore::create(participant, topic, new PubSubType(), qos, std::move(sink));
+    auto core = detail::ReaderCore::create(
+        participant, topic, new detail::CheckedType<PubSubType>(), qos, std::move(sink));
     if (!core) return Result<std::unique_ptr<Subscriber>>::failure(core.error());
     sub->core_ = std::move(core.value());
     return Result<std::unique_ptr<Subscriber>>(std::move(sub));
@@ -90,6 +91,11 @@ class Subscriber {
   }
   // Publishers matched now. Any thread.
   size_t matched_count() const { return core_->matched_count(); }
+  // Writers whose liveliness holds now, and how many times one lost it
+  // (topics with TopicQos::liveliness; a writer's death shows here within
+  // the lease). Any thread.
+  size_t alive_writers() const { return core_->alive_writers(); }
+  uint64_t liveliness_lost() const { return core_->liveliness_lost(); }
   // Samples received, dropped from the queue, and lost in DDS. Any thread.
   SubscriberCounters counters() const {
     SubscriberCounters c;

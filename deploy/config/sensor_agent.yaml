@@ -25,6 +25,7 @@ finish_timeout_s: 30  # replay: wait for the readers to acknowledge every frame 
 status_period_s: 1    # agent/status
 progress_period_s: 2  # progress log line
 max_frames: 0         # stop after this many frames sent; 0 = until the source ends
+start_frame: 0        # skip the source's first n frames (resume a replay); the first sent has seq n
 loop: false           # start the source again at its end (stamps keep rising); not for a device
 record: ""            # write exactly what is sent to this recording file; "" = off
 

@@ -16,6 +16,12 @@
       with the number of participants, not with its square. The prefix
       below is the one `-i 0` gives the server.
 
+  Secured (the way to run over WiFi): deploy/security/make_security.sh
+  OUTDIR --robot-ip IP --laptop-ip IP writes OUTDIR/secure_wifi.xml with this
+  file's "rgbd_wifi" transports and the profiles rgbd_secure_{agent,
+  slam_server,map_server,viewer,planner} (authentication, access control,
+  encryption); see deploy/security/README.md.
+
   Not used by the tests (they must not leave the host).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

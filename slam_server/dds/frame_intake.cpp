@@ -34,6 +34,15 @@ Result<RgbdFrame> FrameIntake::refuse(const char* reason, std::string detail,
 
 Result<RgbdFrame> FrameIntake::admit(const codec::EncodedFrame& frame, Rejection* rejection) {
   const std::string which = "frame " + std::to_string(frame.sequence) + ": ";
+  if (streams_ == 0 || frame.stream_id != stream_id_) {
+    if (past_streams_.count(frame.stream_id) > 0) {
+      return refuse(reject::kStaleStream, which + "from a stream that was replaced", rejection);
+    }
+    if (streams_ > 0) past_streams_.insert(stream_id_);
+    stream_id_ = frame.stream_id;
+    ++streams_;
+    last_seq_.reset();
+  }
   if (last_seq_) {
     if (frame.sequence == *last_seq_) {
       return refuse(reject::kDuplicateSeq, which + "duplicate sequence number", rejection);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "common/camera.hpp"
@@ -22,12 +23,18 @@ inline constexpr const char* kDuplicateSeq = "duplicate_seq";
 inline constexpr const char* kOutOfOrderSeq = "out_of_order_seq";
 inline constexpr const char* kCorruptColor = "corrupt_color";
 inline constexpr const char* kCorruptDepth = "corrupt_depth";
+inline constexpr const char* kStaleStream = "stale_stream";  // from an agent run that was replaced
 }  // namespace reject
 
 // The gate between the wire and the SLAM core: checks the sequence number
 // against what came before, the intrinsics against the stream's first frame,
 // decodes, and counts every refusal by reason. Nothing here trusts the
 // sender. No DDS; one thread.
+//
+// Streams: every agent run sends its own stream id. A frame with a new id
+// (a restarted agent) starts a new stream: the sequence numbers start over,
+// the camera must stay the same (it is the same map). Frames of an earlier
+// stream that arrive afterwards are refused as stale.
 class FrameIntake {
  public:
   struct Rejection {
@@ -50,8 +57,12 @@ class FrameIntake {
   uint64_t rejected_total() const;
   const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
   // Highest sequence number seen (accepted or refused after the order
-  // check); nullopt before the first.
+  // check) in the current stream; nullopt before the first.
   std::optional<uint64_t> last_seq() const { return last_seq_; }
+  // The current stream's id (0 for frames that carry none) and how many
+  // streams were seen.
+  uint64_t stream_id() const { return stream_id_; }
+  uint64_t streams() const { return streams_; }
 
  private:
   Result<RgbdFrame> refuse(const char* reason, std::string detail, Rejection* rejection);
@@ -59,6 +70,9 @@ class FrameIntake {
 
   std::optional<CameraIntrinsics> camera_;
   std::optional<uint64_t> last_seq_;
+  uint64_t stream_id_ = 0;
+  uint64_t streams_ = 0;
+  std::set<uint64_t> past_streams_;
   uint64_t accepted_ = 0;
   uint64_t missing_ = 0;
   std::map<std::string, uint64_t> rejected_;

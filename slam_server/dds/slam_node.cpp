@@ -88,8 +88,12 @@ struct SlamNode::Impl {
   uint64_t published_graph_version = 0;
   uint64_t frames_consumed = 0;
 
+  uint64_t liveliness_lost_seen = 0;
+  uint64_t agents_lost = 0;  // frame writers whose liveliness ended before their end of stream
+
   void handle(rgbd_msg::RgbdFrame&& msg);
-  void publish_ack(uint64_t seq, bool accepted);
+  void publish_ack(uint64_t seq, bool accepted, uint64_t stream_id);
+  void watch_agent_liveliness();
   void publish_graph_if_new(bool force);
   void publish_status();
   bool stream_complete() const;
@@ -116,7 +120,8 @@ Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& option
 
   std::string error;
   const dds::TopicQos frame_qos =
-      options.live_frames ? dds::TopicQos::live(2) : dds::TopicQos::replay(16);
+      (options.live_frames ? dds::TopicQos::live(2) : dds::TopicQos::replay(16))
+          .with_liveliness(dds::kFramesLiveliness);
   n.frames =
       take_or_fail(Impl::FrameSub::create(p, dds::kTopicFrames, frame_qos, 2), "frames", &error);
   n.end_of_stream =
@@ -140,18 +145,21 @@ Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& option
   return R(std::move(node));
 }
 
-void SlamNode::Impl::publish_ack(uint64_t seq, bool accepted) {
+void SlamNode::Impl::publish_ack(uint64_t seq, bool accepted, uint64_t stream_id) {
   ++frames_consumed;
   rgbd_msg::FrameAck ack;
   ack.seq(seq);
   ack.frames_consumed(frames_consumed);
   ack.accepted(accepted);
+  ack.stream_id(stream_id);
   if (Status s = acks->publish(ack); !s) log->warn("frame ack {}: {}", seq, s.error());
 }
 
 void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
   ++counters.received;
   const uint64_t seq = msg.seq();
+  const uint64_t stream_id = msg.stream_id();
+  const uint64_t streams_before = intake.streams();
   auto encoded = [&] {
     ScopedTimer t(timings, "convert");
     return dds::from_msg(std::move(msg));
@@ -159,7 +167,7 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
   if (!encoded) {
     intake.reject(seq, reject::kUnknownCodec);
     log->warn("frame {} rejected ({}): {}", seq, reject::kUnknownCodec, encoded.error());
-    publish_ack(seq, false);
+    publish_ack(seq, false, stream_id);
     return;
   }
   FrameIntake::Rejection rejection;
@@ -167,9 +175,17 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
     ScopedTimer t(timings, "decode");
     return intake.admit(*encoded, &rejection);
   }();
+  if (intake.streams() > streams_before && streams_before > 0) {
+    // A restarted agent: the map, the trajectory and the back-end carry on.
+    log->warn(
+        "a new agent stream (id {:016x}) starts at its frame {}; the previous one ended "
+        "without an end of stream",
+        stream_id, seq);
+    if (eos && eos->stream_id() != stream_id) eos.reset();
+  }
   if (!frame) {
     log->warn("frame {} rejected ({}): {}", seq, rejection.reason, rejection.detail);
-    publish_ack(seq, false);
+    publish_ack(seq, false, stream_id);
     return;
   }
   if (!pipeline) {
@@ -209,8 +225,20 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
       log->error("keyframe {}: {}", keyframe.id, s.error());
     }
   }
-  publish_ack(seq, true);
+  publish_ack(seq, true, stream_id);
   publish_graph_if_new(false);
+}
+
+void SlamNode::Impl::watch_agent_liveliness() {
+  const uint64_t lost = frames->liveliness_lost();
+  if (lost <= liveliness_lost_seen) return;
+  liveliness_lost_seen = lost;
+  if (eos && eos->stream_id() == intake.stream_id()) return;  // it ended properly
+  ++agents_lost;
+  log->warn(
+      "the agent's liveliness ended after its frame {} without an end of stream (process "
+      "died or link lost): keeping the map, waiting for a new stream",
+      intake.last_seq() ? std::to_string(*intake.last_seq()) : std::string("none"));
 }
 
 void SlamNode::Impl::publish_graph_if_new(bool force) {
@@ -244,6 +272,8 @@ ProcessStatusRecord SlamNode::Impl::status_record() const {
   s.frames_out = counters.poses_published;
   s.dropped = intake.missing() + counters.dropped;
   s.rejected = intake.rejected();
+  s.events["streams"] = intake.streams();
+  s.events["agent_lost"] = agents_lost;
   return s;
 }
 
@@ -254,7 +284,9 @@ void SlamNode::Impl::publish_status() {
 
 bool SlamNode::Impl::stream_complete() const {
   if (!eos) return false;
-  if (eos->frame_count() == 0) return true;
+  if (eos->frame_count() == 0)
+    return intake.streams() == 0 || eos->stream_id() == intake.stream_id();
+  if (eos->stream_id() != intake.stream_id()) return false;
   return intake.last_seq() && *intake.last_seq() >= eos->last_seq();
 }
 
@@ -272,19 +304,20 @@ Status SlamNode::run(const std::atomic<bool>& stop) {
       n.handle(std::move(*msg));
       last_frame = Clock::now();
     }
-    if (!n.eos) {
-      if (auto eos = n.end_of_stream->take(0ms)) {
-        n.eos = *eos;
-        eos_at = Clock::now();
-        n.log->info("end of stream announced: {} frames, last seq {}", eos->frame_count(),
-                    eos->last_seq());
-      }
+    n.watch_agent_liveliness();
+    // The newest end of stream counts; it ends only the stream it names.
+    while (auto eos = n.end_of_stream->take(0ms)) {
+      n.eos = *eos;
+      eos_at = Clock::now();
+      n.log->info("end of stream announced: {} frames, last seq {}", eos->frame_count(),
+                  eos->last_seq());
     }
     const auto now = Clock::now();
     n.counters.dropped = n.frames->counters().dropped + n.frames->counters().lost;
     n.counters.missing = n.intake.missing();
     if (n.eos && n.stream_complete()) break;
-    if (n.eos && now - std::max(*eos_at, last_frame) > seconds_to_ms(n.options.end_grace_s)) {
+    if (n.eos && n.eos->stream_id() == n.intake.stream_id() &&
+        now - std::max(*eos_at, last_frame) > seconds_to_ms(n.options.end_grace_s)) {
       n.log->warn("end of stream: frames up to seq {} announced, last seen {}; not waiting longer",
                   n.eos->last_seq(),
                   n.intake.last_seq() ? std::to_string(*n.intake.last_seq()) : std::string("none"));

@@ -108,7 +108,8 @@ dds::TopicQos reader_frames_qos(bool live) {
 // of the echo window runs (~1000 frames/s, one frame in flight); with 17, 32
 // or 64 it never did. The depth plays no part in the latency otherwise.
 dds::TopicQos writer_frames_qos(bool live) {
-  return live ? dds::TopicQos::live(2) : dds::TopicQos::replay(32);
+  return (live ? dds::TopicQos::live(2) : dds::TopicQos::replay(32))
+      .with_liveliness(dds::kFramesLiveliness);
 }
 
 double ms_between(Clock::time_point a, Clock::time_point b) {
@@ -203,6 +204,7 @@ int run_echo(const Options& o) {
     if (auto msg = (*frames)->take(20ms)) {
       const uint64_t seq = msg->seq();
       const int64_t stamp_ns = msg->stamp_ns();
+      const uint64_t stream_id = msg->stream_id();
       if (o.echo_decode) {
         rgbd::ScopedTimer t(timings, "decode");
         auto encoded = dds::from_msg(std::move(*msg));
@@ -224,6 +226,7 @@ int run_echo(const Options& o) {
       ack.seq(seq);
       ack.frames_consumed(++consumed);
       ack.accepted(true);
+      ack.stream_id(stream_id);
       if (rgbd::Status s = (*acks)->publish(ack); !s)
         std::fprintf(stderr, "echo: ack %llu: %s\n", static_cast<unsigned long long>(seq),
                      s.error().c_str());

@@ -6,7 +6,10 @@
 // each with one WebSocket client reading every message as a browser does.
 // Reports frames/s (median of the repetitions) and the ratio to 0 viewers,
 // plus what the viewers cost and received.
+// --pace recorded instead sends at the camera's 30 Hz: then the figure says
+// whether the SLAM still keeps real time with the viewers attached.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
+//                              [--pace reliable|recorded]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -76,8 +79,8 @@ struct RunResult {
   bool ok = false;
 };
 
-RunResult run_once(int viewers, const std::string& recording, int frames, const fs::path& dir,
-                   int run_id) {
+RunResult run_once(int viewers, const std::string& recording, int frames, const std::string& pace,
+                   const fs::path& dir, int run_id) {
   RunResult r;
   const std::string domain = std::to_string(190 + run_id % 10);
   const std::string tag = std::to_string(run_id);
@@ -120,8 +123,8 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
   for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
 
   ChildProcess agent(
-      {kBin + "/sensor_agent", "--source", "recording:" + recording, "--pace", "reliable",
-       "--max-frames", std::to_string(frames), "--domain", domain, "--dds-xml", kXml},
+      {kBin + "/sensor_agent", "--source", "recording:" + recording, "--pace", pace, "--qos",
+       "replay", "--max-frames", std::to_string(frames), "--domain", domain, "--dds-xml", kXml},
       (dir / ("agent_" + tag + ".log")).string());
   const int agent_rc = agent.wait(300s);
   const int server_rc = server.wait(120s);
@@ -163,12 +166,16 @@ int main(int argc, char** argv) {
   int viewers = 8;
   int repetitions = 3;
   int frames = 200;
+  std::string pace = "reliable";
   CLI::App app{"SLAM throughput over DDS with 0 and with N slam_viewer processes attached"};
   app.add_option("--dataset", dataset, "TUM folder")->capture_default_str();
   app.add_option("--viewers", viewers, "viewer processes of the loaded runs")
       ->capture_default_str();
   app.add_option("--repetitions", repetitions, "runs of each case")->capture_default_str();
   app.add_option("--frames", frames, "frames per run")->capture_default_str();
+  app.add_option("--pace", pace, "agent pace: reliable (throughput) or recorded (30 Hz)")
+      ->check(CLI::IsMember({"reliable", "recorded"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (!fs::is_directory(dataset)) {
     std::fprintf(stderr, "viewer_load_benchmark: no dataset at %s\n", dataset.c_str());
@@ -201,7 +208,7 @@ int main(int argc, char** argv) {
   for (int rep = 0; rep < repetitions; ++rep) {
     for (int c = 0; c < 2; ++c) {
       const int n = c == 0 ? 0 : viewers;
-      const RunResult r = run_once(n, recording, frames, dir, run_id++);
+      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++);
       if (!r.ok) return 1;
       std::fprintf(stderr, "  repetition %d, %d viewers: %.1f frames/s\n", rep + 1, n, r.fps);
       fps[c].push_back(r.fps);
@@ -221,7 +228,8 @@ int main(int argc, char** argv) {
                 r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
                 static_cast<unsigned long long>(r.min_viewer_voxels));
   }
-  std::printf("throughput ratio with %d viewers: %.3f\n", viewers, loaded / base);
+  std::printf("throughput ratio with %d viewers (pace %s): %.3f\n", viewers, pace.c_str(),
+              loaded / base);
   fs::remove_all(dir);
   return 0;
 }

@@ -74,3 +74,13 @@ rgbd_add_test(viewer_browser_test
   SERIAL)
 target_compile_definitions(viewer_browser_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(viewer_browser_test slam_server sensor_agent map_server slam_viewer)
+
+# kill -9 of the agent mid-stream, then a new agent run: the server notices
+# (liveliness) and continues the same map with the new stream.
+rgbd_add_test(agent_restart_test
+  SOURCES agent_restart_test.cpp
+  LIBS rgbd_common rgbd_trajectory_eval
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(agent_restart_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(agent_restart_test slam_server sensor_agent)

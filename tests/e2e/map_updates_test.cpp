@@ -190,6 +190,11 @@ class MapUpdates : public ::testing::Test {
         std::vector<std::string>{kBin + "/map_server", "--domain", d, "--dds-xml", kXml, "--config",
                                  path("map_server.yaml"), "--map-out", path("map.bt")},
         path("map.log"));
+  }
+
+  // slam_server and the agent replaying fr1 into the map server.
+  void start_pipeline() {
+    const std::string d = std::to_string(domain_);
     server_ = std::make_unique<test::ChildProcess>(
         std::vector<std::string>{kBin + "/slam_server", "--dds", "--domain", d, "--dds-xml", kXml,
                                  "--trajectory", path("trajectory.txt")},
@@ -229,6 +234,15 @@ TEST_F(MapUpdates, EarlyAndLateViewersEndAtTheSavedMap) {
 
   start(kPeriodS);
   test::ChildProcess& mapper = *mapper_;
+  // "Early" means matched before anything changes: discovery can take over a
+  // second on a loaded machine, longer than the history covers at 10 Hz.
+  const auto matched_by = Clock::now() + 30s;
+  while (Clock::now() < matched_by &&
+         early.with([](const VoxelMirror& m, const auto&) { return m.last_sequence(); }) == 0)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_EQ(early.with([](const VoxelMirror& m, const auto&) { return m.last_sequence(); }), 1u)
+      << mapper.output();
+  start_pipeline();
   ASSERT_EQ(agent_->wait(300s), 0) << agent_->output();
   ASSERT_EQ(server_->wait(120s), 0) << server_->output();
   // The run is over; the map may still be integrating its last keyframes.
@@ -352,6 +366,7 @@ TEST_F(MapUpdates, StopDuringTheRunPublishesTheMapThatIsSaved) {
   ASSERT_TRUE(reader.error().empty()) << reader.error();
   // A long period: the map surely changed since the last periodic update.
   start(1.0);
+  start_pipeline();
   const auto deadline = Clock::now() + 120s;
   while (Clock::now() < deadline && !reader.with([](const VoxelMirror& m, const auto&) {
     return m.last_sequence() >= 3 && m.voxels().size() > 1000;

@@ -150,6 +150,7 @@ class AgentStreamTest : public ::testing::Test {
           a.seq(f->seq());
           a.frames_consumed(out.frames.size() + 1);
           a.accepted(true);
+          a.stream_id(f->stream_id());  // as slam_server does: the agent ignores other streams'
           EXPECT_TRUE(consumer->acks->publish(a).ok());
         }
         out.frames.push_back(std::move(*f));

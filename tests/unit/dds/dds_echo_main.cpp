@@ -27,8 +27,11 @@ using rgbd::dds::TopicQos;
 namespace t = rgbd::dds::testing;
 
 int run_pub(Participant& participant, uint64_t frames) {
+  // A writer history as deep as the reader's (16) made Fast DDS 2.9 block
+  // write() for the whole max_blocking time now and then under load; the
+  // agent's writer is deeper than the server's reader for the same reason.
   auto pub = rgbd::dds::Publisher<rgbd_msg::RgbdFramePubSubType>::create(
-      participant, rgbd::dds::kTopicFrames, TopicQos::replay(16));
+      participant, rgbd::dds::kTopicFrames, TopicQos::replay(32));
   if (!pub) return std::fprintf(stderr, "dds_echo pub: %s\n", pub.error().c_str()), 2;
   if (!(*pub)->wait_for_matched(1, 30s)) return std::fprintf(stderr, "dds_echo pub: no match\n"), 3;
   for (uint64_t i = 0; i < frames; ++i) {

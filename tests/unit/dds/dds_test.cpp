@@ -10,10 +10,14 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <fastdds/dds/topic/TopicDataType.hpp>
 
 #include "common/dds/participant.hpp"
 #include "common/dds/publisher.hpp"
@@ -276,6 +280,71 @@ TEST_F(DdsTest, TwoProcessesExchangeFramesReliably) {
               "(burst, includes queueing)\n",
               count, static_cast<double>(t::kColorBytes + t::kDepthBytes) / 1e6, mbps, median_ms);
   std::remove(out.c_str());
+}
+
+// Raw bytes under the frame type's name: what anyone on the domain can send,
+// whether or not the frame type support would have produced them.
+class RawFrameBytesType : public eprosima::fastdds::dds::TopicDataType {
+ public:
+  using type = std::vector<uint8_t>;
+  RawFrameBytesType() {
+    setName("rgbd_msg::RgbdFrame");
+    m_typeSize = 1u << 16;
+    m_isGetKeyDefined = false;
+  }
+  bool serialize(void* data, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    const auto& bytes = *static_cast<type*>(data);
+    if (bytes.size() > payload->max_size) return false;
+    std::memcpy(payload->data, bytes.data(), bytes.size());
+    payload->length = static_cast<uint32_t>(bytes.size());
+    return true;
+  }
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t*, void*) override { return false; }
+  std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
+    return [data] { return static_cast<uint32_t>(static_cast<type*>(data)->size()); };
+  }
+  void* createData() override { return new type(); }
+  void deleteData(void* data) override { delete static_cast<type*>(data); }
+  bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) override { return false; }
+};
+
+std::vector<uint8_t> frame_bytes(const rgbd_msg::RgbdFrame& frame) {
+  rgbd_msg::RgbdFramePubSubType type;
+  rgbd_msg::RgbdFrame copy = frame;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&copy)());
+  EXPECT_TRUE(type.serialize(&copy, &payload));
+  return std::vector<uint8_t>(payload.data, payload.data + payload.length);
+}
+
+// Found by fuzz_frame_message: the generated deserialize() lets Fast CDR's
+// BadParamException out (a first byte other than 0, a boolean other than 0
+// or 1), through take() and the listener into Fast DDS's receive thread, so
+// one such sample terminated any subscriber (std::terminate). Now it is
+// dropped and the reader goes on.
+TEST_F(DdsTest, MalformedSampleIsDroppedAndTheReaderGoesOn) {
+  auto a = participant();
+  auto b = participant();
+  ASSERT_TRUE(a && b);
+  auto raw = Publisher<RawFrameBytesType>::create(*a, kTopicFrames, TopicQos::replay(16));
+  ASSERT_TRUE(raw.ok()) << raw.error();
+  auto sub = FrameSub::create(*b, kTopicFrames, TopicQos::replay(16), 4);
+  ASSERT_TRUE(sub.ok()) << sub.error();
+  ASSERT_TRUE((*raw)->wait_for_matched(1, 20s));
+  ASSERT_TRUE((*sub)->wait_for_matched(1, 20s));
+
+  const std::vector<uint8_t> good = frame_bytes(t::make_frame(7, 300, 200));
+  std::vector<uint8_t> bad_encapsulation = good;
+  bad_encapsulation[0] = 0x0a;  // BadParamException in read_encapsulation()
+  const std::vector<uint8_t> truncated(good.begin(), good.begin() + 40);  // NotEnoughMemory
+  for (const auto& bytes : {bad_encapsulation, truncated, std::vector<uint8_t>{0x0a}, good}) {
+    Status s = (*raw)->publish(bytes);
+    ASSERT_TRUE(s.ok()) << s.error();
+  }
+  auto f = (*sub)->take(20s);
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->seq(), 7u);
+  EXPECT_FALSE((*sub)->take(300ms).has_value());
+  EXPECT_EQ((*sub)->counters().received, 1u);
 }
 
 }  // namespace

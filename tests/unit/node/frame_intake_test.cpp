@@ -78,6 +78,38 @@ TEST(FrameIntake, CountsSequenceGapsButNotRefusedFramesAsMissing) {
   EXPECT_EQ(intake.missing(), 3u);  // 3, 4, 5 never came
 }
 
+codec::EncodedFrame in_stream(uint64_t seq, uint64_t stream_id) {
+  codec::EncodedFrame e = encoded(seq);
+  e.stream_id = stream_id;
+  return e;
+}
+
+TEST(FrameIntake, ANewStreamStartsItsSequenceOverAndAStaleOneIsRefused) {
+  FrameIntake intake;
+  for (uint64_t s = 0; s < 5; ++s) ASSERT_TRUE(intake.admit(in_stream(s, 11), nullptr).ok());
+  EXPECT_EQ(intake.streams(), 1u);
+  // A restarted agent: new id, sequence numbers from 0 (or from its start
+  // frame) again; neither out of order nor missing.
+  ASSERT_TRUE(intake.admit(in_stream(0, 22), nullptr).ok());
+  ASSERT_TRUE(intake.admit(in_stream(1, 22), nullptr).ok());
+  EXPECT_EQ(intake.streams(), 2u);
+  EXPECT_EQ(intake.stream_id(), 22u);
+  EXPECT_EQ(*intake.last_seq(), 1u);
+  EXPECT_EQ(intake.missing(), 0u);
+  // A late frame of the replaced run.
+  FrameIntake::Rejection why;
+  EXPECT_FALSE(intake.admit(in_stream(5, 11), &why).ok());
+  EXPECT_EQ(why.reason, reject::kStaleStream);
+  EXPECT_EQ(intake.stream_id(), 22u);
+  ASSERT_TRUE(intake.admit(in_stream(2, 22), nullptr).ok());
+  // The camera is the map's: a new stream cannot change it.
+  codec::EncodedFrame other = in_stream(0, 33);
+  other.camera.fx = 60.0;
+  EXPECT_FALSE(intake.admit(other, &why).ok());
+  EXPECT_EQ(why.reason, reject::kCameraChanged);
+  EXPECT_EQ(intake.accepted(), 8u);
+}
+
 TEST(FrameIntake, RefusesBadIntrinsicsChangedCameraAndCorruptImages) {
   FrameIntake intake;
   FrameIntake::Rejection why;

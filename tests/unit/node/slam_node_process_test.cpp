@@ -116,7 +116,8 @@ TEST_F(SlamNodeProcess, RejectsBadFramesCountsThemAndServesLateJoiners) {
 
   auto participant = dds::Participant::create(kXml, dds::kProfileOneHost, domain_);
   ASSERT_TRUE(participant.ok()) << participant.error();
-  auto pub = FramePub::create(**participant, dds::kTopicFrames, dds::TopicQos::replay(16));
+  auto pub = FramePub::create(**participant, dds::kTopicFrames,
+                              dds::TopicQos::replay(32).with_liveliness(dds::kFramesLiveliness));
   auto end = EndPub::create(**participant, dds::kTopicEndOfStream, dds::TopicQos::latched(1));
   auto acks = AckSub::create(**participant, dds::kTopicFrameAck, dds::TopicQos::status());
   ASSERT_TRUE(pub.ok() && end.ok() && acks.ok());

@@ -1,0 +1,9 @@
+# DDS Security of the pipeline (deploy/security/): real processes on DDS
+# domain 228, one host. Needs openssl (skipped without it) and the
+# executables sensor_agent, slam_server, map_server, map_query, slam_eval
+# (synth_rgbd for the ground-truth comparison). About 90 s.
+add_test(NAME dds_security
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(dds_security PROPERTIES LABELS "security" RUN_SERIAL TRUE
+                                             SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -6,6 +6,7 @@ find_package(fastrtps 2.9 REQUIRED)
 add_library(rgbd_dds
   endpoint_core.cpp
   participant.cpp
+  shm_cleanup.cpp
 )
 target_include_directories(rgbd_dds PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_dds PUBLIC rgbd_common fastrtps fastcdr)

@@ -77,6 +77,11 @@ void apply_common(const TopicQos& qos, Qos& q) {
       break;
   }
   q.reliability().max_blocking_time = to_duration(qos.max_blocking);
+  // Data sharing (on by default for fixed-size types such as FrameAck) maps
+  // a file per writer in /dev/shm that no lock guards: every kill -9 leaked
+  // it for good. The SHM transport carries those samples as fast, and its
+  // files are cleaned at start (shm_cleanup.hpp).
+  q.data_sharing().off();
   if (qos.liveliness.count() > 0) {
     q.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
     q.liveliness().lease_duration = to_duration(qos.liveliness);

@@ -6,6 +6,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 
 #include "common/dds/participant_impl.hpp"
+#include "common/dds/shm_cleanup.hpp"
 #include "common/logging.hpp"
 
 namespace rgbd::dds {
@@ -97,6 +98,8 @@ Result<std::unique_ptr<Participant>> Participant::create(const std::string& xml_
                                                          const std::string& profile,
                                                          uint32_t domain_id) {
   using R = Result<std::unique_ptr<Participant>>;
+  // A process killed earlier may have left its shared memory behind.
+  clean_zombie_shm_once();
   if (Status s = load_profiles_once(xml_file); !s) return R::failure(s.error());
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipant* participant =

@@ -24,7 +24,14 @@ void ConfigReader::require(bool ok, const std::string& key, const std::string& r
 void ConfigReader::reject_unknown_keys() {
   if (!node_ || !node_.IsMap()) return;
   for (const auto& kv : node_) {
-    const std::string key = kv.first.as<std::string>();
+    // YAML allows any node as a key ("? [a, b]: 1"); as<std::string>() threw
+    // on those and the exception left every config loader (found by
+    // fuzz_config). Such a key is never a field name.
+    if (!kv.first.IsScalar()) {
+      errors_->push_back(where(dump(kv.first)) + ": unknown key (not a name)");
+      continue;
+    }
+    const std::string key = kv.first.Scalar();
     if (!used_.count(key)) errors_->push_back(where(key) + ": unknown key");
   }
 }

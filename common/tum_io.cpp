@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace rgbd {
@@ -12,13 +13,16 @@ namespace rgbd {
 Result<int64_t> parse_stamp(const std::string& text) {
   const auto fail = [&] { return Result<int64_t>::failure("bad time stamp '" + text + "'"); };
   if (text.empty()) return fail();
+  // Stamps beyond int64_t nanoseconds (about 9.2e9 s) are refused.
+  constexpr int64_t kMaxSeconds = std::numeric_limits<int64_t>::max() / 1'000'000'000LL;
+  constexpr int64_t kMaxFracAtMaxSeconds = std::numeric_limits<int64_t>::max() % 1'000'000'000LL;
   size_t i = 0;
   int64_t seconds = 0;
   bool any_digit = false;
   for (; i < text.size() && text[i] != '.'; ++i) {
     if (text[i] < '0' || text[i] > '9') return fail();
-    if (seconds > 9'000'000'000LL) return fail();
     seconds = seconds * 10 + (text[i] - '0');
+    if (seconds > kMaxSeconds) return fail();
     any_digit = true;
   }
   int64_t frac_ns = 0;
@@ -33,14 +37,26 @@ Result<int64_t> parse_stamp(const std::string& text) {
     }
   }
   if (!any_digit) return fail();
+  if (seconds == kMaxSeconds && frac_ns > kMaxFracAtMaxSeconds) return fail();
   return seconds * 1'000'000'000LL + frac_ns;
 }
 
 std::string format_stamp(int64_t stamp_ns) {
-  const int64_t rounded_us = (stamp_ns + (stamp_ns >= 0 ? 500 : -500)) / 1000;
+  // Rounded to the microsecond, halves away from zero; computed apart from
+  // the remainder so that the ends of int64_t cannot overflow (frames from
+  // the wire carry any stamp).
+  int64_t rounded_us = stamp_ns / 1000;
+  const int64_t rest = stamp_ns % 1000;
+  if (rest >= 500) ++rounded_us;
+  if (rest <= -500) --rounded_us;
+  // The sign goes in front of the seconds, also for stamps in (-1 s, 0).
+  const bool negative = rounded_us < 0;
+  const uint64_t magnitude =
+      negative ? 0 - static_cast<uint64_t>(rounded_us) : static_cast<uint64_t>(rounded_us);
   char buf[48];
-  std::snprintf(buf, sizeof(buf), "%lld.%06lld", static_cast<long long>(rounded_us / 1'000'000),
-                static_cast<long long>(std::llabs(rounded_us % 1'000'000)));
+  std::snprintf(buf, sizeof(buf), "%s%llu.%06llu", negative ? "-" : "",
+                static_cast<unsigned long long>(magnitude / 1'000'000),
+                static_cast<unsigned long long>(magnitude % 1'000'000));
   return buf;
 }
 
@@ -129,14 +145,21 @@ Status write_trajectory(const std::string& path, const Trajectory& trajectory,
   std::ostringstream out;
   if (!header_comment.empty()) out << "# " << header_comment << "\n";
   out << "# timestamp tx ty tz qx qy qz qw\n";
-  char buf[256];
+  // %f prints every integer digit: a translation of 1e300 m takes 310
+  // characters, so the line is sized to fit (a fixed buffer cut such lines).
+  std::string line;
   for (const StampedPose& p : trajectory) {
     const Eigen::Vector3d t = p.T_world_cam.translation();
     Eigen::Quaterniond q(p.T_world_cam.linear());
     q.normalize();
-    std::snprintf(buf, sizeof(buf), " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", t.x(), t.y(), t.z(),
-                  q.x(), q.y(), q.z(), q.w());
-    out << format_stamp(p.stamp_ns) << buf;
+    const char* format = " %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n";
+    const int n =
+        std::snprintf(nullptr, 0, format, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    line.assign(static_cast<size_t>(n > 0 ? n : 0) + 1, '\0');
+    std::snprintf(line.data(), line.size(), format, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
+                  q.w());
+    line.pop_back();  // the terminating zero
+    out << format_stamp(p.stamp_ns) << line;
   }
   return write_file_atomically(path, out.str());
 }

@@ -15,6 +15,7 @@ packages=(
   libzstd-dev libturbojpeg0-dev libyaml-cpp-dev libcli11-dev libspdlog-dev
   libboost-dev nlohmann-json3-dev
   chromium chromium-driver
+  clang libclang-rt-14-dev
   iproute2 procps
 )
 # npm (and Node.js) are usually on the machine already; Debian's npm otherwise.

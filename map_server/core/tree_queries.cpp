@@ -37,9 +37,13 @@ Eigen::Vector3d to_vector(const octomap::point3d& p) {
 }
 
 // Key of a coordinate, or false outside the tree's extent (about +-32768
-// voxels around the origin).
+// voxels around the origin). OctoMap converts the scaled coordinate to int
+// unchecked (undefined behaviour beyond about 2^31 voxels, 1e8 m at 5 cm:
+// found by fuzz_map_request), so far-away coordinates are refused first.
 bool key_of(const octomap::OcTree& tree, const Eigen::Vector3d& p, octomap::OcTreeKey& key) {
-  return finite(p) && tree.coordToKeyChecked(p.x(), p.y(), p.z(), key);
+  const double outside = 2.0 * 32768.0 * tree.getResolution();  // twice the extent
+  return finite(p) && p.cwiseAbs().maxCoeff() < outside &&
+         tree.coordToKeyChecked(p.x(), p.y(), p.z(), key);
 }
 
 // Lower edge of voxel key k along one axis.
@@ -214,9 +218,11 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
   if (std::max(extent.maxCoeff(), query.z_max - query.z_min) > limits.max_region_extent_m)
     return R::failure("elevation query: an edge exceeds the limit of " +
                       num(limits.max_region_extent_m) + " m");
-  const double cols_d = std::ceil(extent.x() / query.cell_size_m - 1e-9);
-  const double rows_d = std::ceil(extent.y() / query.cell_size_m - 1e-9);
-  if (cols_d * rows_d > static_cast<double>(limits.max_grid_cells)) {
+  // At least one cell each way, so that a region thinner than a cell (0
+  // cells) cannot multiply a huge or infinite count by 0 past the limit.
+  const double cols_d = std::max(1.0, std::ceil(extent.x() / query.cell_size_m - 1e-9));
+  const double rows_d = std::max(1.0, std::ceil(extent.y() / query.cell_size_m - 1e-9));
+  if (!(cols_d * rows_d <= static_cast<double>(limits.max_grid_cells))) {
     std::ostringstream reason;
     reason << "elevation query: " << cols_d << " x " << rows_d << " cells, more than the limit of "
            << limits.max_grid_cells;
@@ -224,8 +230,8 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
   }
 
   ElevationAnswer answer;
-  answer.cols = static_cast<int>(std::max(1.0, cols_d));
-  answer.rows = static_cast<int>(std::max(1.0, rows_d));
+  answer.cols = static_cast<int>(cols_d);
+  answer.rows = static_cast<int>(rows_d);
   answer.cell_size_m = query.cell_size_m;
   answer.origin_xy = query.min_xy;
   answer.cells.resize(static_cast<size_t>(answer.cols) * answer.rows);
@@ -237,9 +243,14 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
     return R::failure("elevation query: the region leaves the map's extent");
 
   const double res = tree.getResolution();
+  // Clamped in double before the conversion to int: in units of a tiny cell
+  // a leaf's edge outside the grid is far beyond int (undefined behaviour:
+  // found by fuzz_map_request). first == n or last == -1 leaves the range empty.
   const auto cell_range = [&](double a, double b, double origin, int n, int& first, int& last) {
-    first = std::max(0, static_cast<int>(std::floor((a - origin) / query.cell_size_m)));
-    last = std::min(n - 1, static_cast<int>(std::ceil((b - origin) / query.cell_size_m)) - 1);
+    const double f = std::floor((a - origin) / query.cell_size_m);
+    const double l = std::ceil((b - origin) / query.cell_size_m) - 1.0;
+    first = static_cast<int>(std::clamp(f, 0.0, static_cast<double>(n)));
+    last = static_cast<int>(std::clamp(l, -1.0, static_cast<double>(n - 1)));
   };
   for (auto it = tree.begin_leafs_bbx(kmin, kmax), end = tree.end_leafs_bbx(); it != end; ++it) {
     const octomap::OcTreeKey index = it.getIndexKey();

@@ -82,7 +82,10 @@ std::vector<GuidedMatch> FeatureMap::match_guided(const Pose& T_world_cam,
   const double r2 = config.search_radius_px * config.search_radius_px;
   const double sphere2 = config.search_sphere_m * config.search_sphere_m;
 
-  for (const auto& [id, feature] : features_) {
+  for (const auto& entry : features_) {
+    // Not a structured binding: C++17 does not let the lambda below capture one (clang refuses).
+    const auto& id = entry.first;
+    const auto& feature = entry.second;
     if (skip.count(id)) continue;
     const Eigen::Vector3d p_cam = T_cam_world * feature.p_world;
     if (p_cam.z() < 0.1 || p_cam.z() > config.max_depth_m) continue;

@@ -1,6 +1,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -24,6 +25,45 @@ TEST(TumStamp, ParsesExactlyAndFormatsBack) {
   EXPECT_EQ(format_stamp(1'000'000'000'033'333'333LL), "1000000000.033333");
   for (const char* bad : {"", ".", "1e9", "12a.3", "-1.0", "1.2.3"})
     EXPECT_FALSE(parse_stamp(bad).ok()) << bad;
+}
+
+// Found by fuzz_tum: stamps in (-1 s, 0) printed without their sign, the
+// int64 ends overflowed in the rounding, and parse_stamp overflowed int64
+// for seconds between 9.22e9 and 9e10 (undefined behaviour). Every int64
+// stamp >= 0 parses now; larger ones are refused.
+TEST(TumStamp, ExtremesNeitherOverflowNorLoseTheSign) {
+  EXPECT_EQ(format_stamp(-53'704), "-0.000054");
+  EXPECT_EQ(format_stamp(-500'000'000), "-0.500000");
+  EXPECT_EQ(format_stamp(-1'500'000'000), "-1.500000");
+  EXPECT_EQ(format_stamp(-400), "0.000000");
+  EXPECT_EQ(format_stamp(std::numeric_limits<int64_t>::max()), "9223372036.854776");
+  EXPECT_EQ(format_stamp(std::numeric_limits<int64_t>::min()), "-9223372036.854776");
+  EXPECT_FALSE(parse_stamp("9999999999").ok());
+  EXPECT_FALSE(parse_stamp("9223372037").ok());
+  EXPECT_FALSE(parse_stamp("9223372036.854775808").ok());
+  auto largest = parse_stamp("9223372036.854775807");
+  ASSERT_TRUE(largest.ok());
+  EXPECT_EQ(*largest, std::numeric_limits<int64_t>::max());
+}
+
+// Found by fuzz_tum: write_trajectory printed each line into a 256-byte
+// buffer, so a translation beyond about 1e70 m cut the line and the file did
+// not read back.
+TEST(TumTrajectory, HugeTranslationsRoundTrip) {
+  const fs::path path = fs::temp_directory_path() / "tum_io_test_huge.txt";
+  Trajectory t(2);
+  t[0].stamp_ns = 1'000'000'000;
+  t[0].T_world_cam.translation() = Eigen::Vector3d(1.31e190, -1e300, 2.5);
+  t[1].stamp_ns = 2'000'000'000;
+  t[1].T_world_cam.translation() = Eigen::Vector3d(-1.7976931348623157e308, 0.0, 1e-12);
+  ASSERT_TRUE(write_trajectory(path.string(), t).ok());
+  auto back = read_trajectory(path.string());
+  ASSERT_TRUE(back.ok()) << back.error();
+  ASSERT_EQ(back->size(), 2u);
+  EXPECT_EQ((*back)[0].T_world_cam.translation().x(), 1.31e190);
+  EXPECT_EQ((*back)[0].T_world_cam.translation().y(), -1e300);
+  EXPECT_EQ((*back)[1].T_world_cam.translation().x(), -1.7976931348623157e308);
+  fs::remove(path);
 }
 
 TEST(TumTrajectory, RoundTripAndErrorsWithLineNumbers) {
@@ -106,6 +146,21 @@ TEST(ConfigReader, CollectsEveryProblem) {
   EXPECT_NE(all.find("root.nested.y: unknown key"), std::string::npos) << all;
   EXPECT_NE(all.find("root.a: must be > 5"), std::string::npos) << all;
   EXPECT_NE(all.find("root.c: unknown key"), std::string::npos) << all;
+}
+
+// Found by fuzz_config: a key that is not a scalar made reject_unknown_keys
+// throw YAML::TypedBadConversion out of every config loader.
+TEST(ConfigReader, NonScalarKeysAreUnknownKeysNotExceptions) {
+  for (const char* text :
+       {"? [a, b]\n: 1\n", "a: 1\n? \n: 3\n", "{? : 1}", "&x [1]: 2", "{{k: v}: 1}"}) {
+    std::vector<std::string> errors;
+    ConfigReader r(YAML::Load(text), "", &errors);
+    int a = 0;
+    r.read("a", a);
+    EXPECT_NO_THROW(r.reject_unknown_keys()) << text;
+    ASSERT_EQ(errors.size(), 1u) << text;
+    EXPECT_NE(errors[0].find("unknown key"), std::string::npos) << errors[0];
+  }
 }
 
 TEST(BoundedQueue, BlocksDropsAndDrains) {

@@ -236,5 +236,57 @@ TEST(MapQueries, BadRequestsGetAReasonNeverACrash) {
   EXPECT_TRUE(map.query_points(points).ok());
 }
 
+// Found by fuzz_map_request: a point, ray or box far outside the map's
+// extent reached OctoMap's unchecked float-to-int conversion (undefined
+// behaviour; UBSan aborted). Now such points are unknown and such rays and
+// boxes are refused as leaving the extent.
+TEST(MapQueries, FarAwayCoordinatesAreOutsideTheExtent) {
+  const OccupancyMap& map = desk_map();
+  PointsQuery points;
+  points.points = {{-2.3384e49, 0, 0}, {0, 1.0737e8, 0}, {0, 0, -3e9}, {0, 0.5, 1.0}};
+  auto answer = map.query_points(points);
+  ASSERT_TRUE(answer.ok()) << answer.error();
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(answer->points[i].state, Occupancy::kUnknown) << i;
+
+  RayQuery ray;
+  ray.origin = {1e12, 0, 0};
+  EXPECT_FALSE(map.cast_ray(ray).ok());
+  BoxQuery box;
+  box.min = {1e10, 0, 0};
+  box.max = {1e10 + 1, 1, 1};
+  EXPECT_FALSE(map.query_box(box).ok());
+  ElevationQuery grid;
+  grid.min_xy = {4e9, 0};
+  grid.max_xy = {4e9 + 1, 1};
+  EXPECT_FALSE(map.elevation_grid(grid).ok());
+}
+
+// Found by fuzz_map_request: with a cell size near the smallest double,
+// the cell index of a voxel edge just outside the grid overflowed the
+// conversion to int (undefined behaviour), and a region thinner than
+// 1e-9 cells counted 0 rows, so 0 x any number of columns passed the cell
+// limit. Both are answered or refused now, never undefined.
+TEST(MapQueries, TinyCellsNeitherOverflowNorSlipPastTheLimit) {
+  const OccupancyMap& map = desk_map();
+  ElevationQuery grid;
+  grid.min_xy = {0.0, 8.0868664911295234e-320};
+  grid.max_xy = {1.0426638518486962e-309, 1.0426638518486962e-309};
+  grid.z_min = 8.1046528543798083e-320;
+  grid.z_max = 3.473282711486731e-310;
+  grid.cell_size_m = 3.4783755005502744e-310;
+  auto tiny = map.elevation_grid(grid);
+  ASSERT_TRUE(tiny.ok()) << tiny.error();
+  EXPECT_EQ(static_cast<size_t>(tiny->cols) * tiny->rows, tiny->cells.size());
+
+  grid.min_xy = {-25.0, 0.0};
+  grid.max_xy = {25.0, 1e-25};
+  grid.z_min = -1.0;
+  grid.z_max = 3.0;
+  grid.cell_size_m = 1e-15;  // 5e16 columns, "0" rows
+  auto thin = map.elevation_grid(grid);
+  ASSERT_FALSE(thin.ok());
+  EXPECT_NE(thin.error().find("more than the limit"), std::string::npos) << thin.error();
+}
+
 }  // namespace
 }  // namespace rgbd::map

@@ -1,0 +1,77 @@
+# slam_server: the SLAM core's settings. These are the built-in defaults, one
+# configuration for every sequence (TUM fr1_xyz, the synthetic scenes); a test
+# checks that this file and the defaults agree. Units are in the key names.
+seed: 42                       # RANSAC's generator: runs are repeatable
+
+tracker:
+  orb_features: 1000           # strongest ORB keypoints detected per keyframe
+  orb_scale_factor: 1.2
+  orb_levels: 8
+  orb_fast_threshold: 20
+  lk_window_px: 15             # Lucas-Kanade window (odd)
+  lk_levels: 3                 # pyramid levels above the image
+  lk_iterations: 30
+  lk_epsilon: 0.01
+  max_forward_backward_px: 0   # > 0: forward-backward check (doubles the LK cost)
+  min_tracks: 150              # fewer surviving tracks force a keyframe (re-detection)
+  target_tracks: 400           # a keyframe tops the tracks up to this many
+  min_keypoint_distance_px: 3  # new keypoints keep this far from existing tracks
+  image_border_px: 8
+
+depth:
+  min_m: 0.1
+  max_m: 6.0
+  max_edge_jump: 0.03          # relative jump in the 3x3 neighbourhood: a depth edge, skipped
+  compensate_time_offset: true # move depth to the colour time (Kinect streams are not synchronous)
+
+ransac:                        # preemptive RANSAC, 3-point Umeyama hypotheses
+  hypotheses: 487              # ln(0.02) / ln(1 - 0.2^3)
+  block_size: 32
+  inlier_distance_m: 0.04
+  min_inlier_ratio: 0.2
+  min_inliers: 15
+  refine_rounds: 2
+
+refinement:                    # per-frame pose against the feature map
+  max_iterations: 8
+  huber_threshold: 2.5         # whitened residual norm
+  outlier_chi2: 16
+  min_matches: 12
+
+matching:                      # guided matching of map features on keyframes
+  search_radius_px: 12
+  search_sphere_m: 0.12
+  max_hamming: 64
+  ratio: 0.85
+  octave_tolerance: 1
+  max_depth_m: 5.0
+
+keyframes:
+  min_covisibility: 0.7        # share of the last keyframe's features still tracked
+  max_translation_m: 0.1
+  max_rotation_deg: 8
+  max_frames_between: 15
+  max_new_features: 500
+  pose_edge_below_measurements: 80
+  min_new_feature_distance_m: 0.01
+
+backend:
+  threaded: true               # solve in the back-end thread (false: inside the front-end call)
+  final_iterations: 100
+  depth_noise:
+    # Weight of a point measurement. The pixel term is Lucas-Kanade's precision;
+    # the depth term is the effective depth uncertainty, larger than the
+    # Kinect's random noise (1.4 mm at 1 m) because its errors are structured
+    # (registration, quantisation, timing): trusting depth less than pixels is
+    # what gave the best poses on real data.
+    depth_sigma_at_1m: 0.02
+    pixel_sigma: 1.0
+  optimizer:
+    max_iterations: 20
+    robust_loss_scale: 2.0     # Cauchy delta on whitened residuals
+    robust_pose_constraints: true
+    num_threads: 1             # reader and front-end keep both cores busy; a second solver thread was slower
+    linear_solver: sparse_schur
+    dense_schur_max_keyframes: 150  # up to this many keyframes the reduced system is solved densely (same step, faster)
+    max_solver_time_s: 10.0
+    function_tolerance: 1.0e-6

@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# Builds the project with sanitizers (cmake/Sanitizers.cmake) and runs the tests.
+#
+#   tests/run_sanitized.sh [address|thread] [--build DIR] [--jobs N] [--no-build] [-- CTEST_ARGS...]
+#
+# address (default): GCC, RGBD_SANITIZE=address,undefined into build-asan/,
+#   then the whole ctest suite. Leak checking is on (LSan); UBSan aborts on
+#   the first report, so undefined behaviour fails the test.
+# thread: GCC, RGBD_SANITIZE=thread into build-tsan/, then the tests whose
+#   code runs on several threads (see THREAD_SUITES below). Fast DDS, OpenCV,
+#   Ceres and OctoMap come from Debian uninstrumented; tests/tsan.supp
+#   silences reports whose frames are only in those libraries, never ours.
+#
+# Builds run under `nice -n 19` with 2 jobs unless --jobs says otherwise.
+# Extra arguments after `--` go to ctest (e.g. -R map_service to run fewer).
+# Exit status: ctest's (non-zero when a test failed or a sanitizer reported).
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+
+mode=address
+build_dir=""
+jobs=2
+do_build=1
+ctest_extra=()
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    address | asan) mode=address ;;
+    thread | tsan) mode=thread ;;
+    --build) build_dir=$2; shift ;;
+    --jobs) jobs=$2; shift ;;
+    --no-build) do_build=0 ;;
+    --) shift; ctest_extra=("$@"); break ;;
+    -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
+    *) echo "run_sanitized: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+if [[ $mode == address ]]; then
+  sanitize="address,undefined"
+  build_dir=${build_dir:-$root/build-asan}
+else
+  sanitize="thread"
+  build_dir=${build_dir:-$root/build-tsan}
+fi
+
+# Runtime options, also for the test discovery that runs each test
+# executable at build time. Child processes (sensor_agent, slam_server, ...)
+# inherit them.
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:report_error_type=1"
+if [[ $mode == address ]]; then
+  # detect_leaks: LSan at exit. tests/lsan.supp lists third-party leaks only.
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:check_initialization_order=1:strict_init_order=1:detect_stack_use_after_return=1"
+  export LSAN_OPTIONS="suppressions=$root/tests/lsan.supp:print_suppressions=0"
+else
+  # history_size: longer stacks of the earlier access in race reports.
+  export TSAN_OPTIONS="suppressions=$root/tests/tsan.supp:halt_on_error=0:history_size=4:second_deadlock_stack=1:report_signal_unsafe=0"
+fi
+
+log() { echo "run_sanitized[$mode]: $*"; }
+
+# Threaded code. ctest names are GoogleTest's Suite.Test, so the selection
+# is by label and by suite:
+#   label map            OccupancyMap's integration worker and double-buffered
+#                        tree, queries while integrating (MapConcurrency)
+#   label dds            Fast DDS listener callbacks -> queues -> consumers
+#   label node           the SLAM node's intake and a real slam_server on DDS
+#   label wire           conversions used from the DDS callbacks (cheap)
+#   Backend, GraphOptimizer  the Ceres back-end worker thread
+#   TrackingLoss         the whole pipeline with its back-end thread
+#   AgentRunner          the agent's pacing and ack window
+#   WebServerTest, ViewerModel  the viewer's HTTP/WebSocket threads and shared state
+#   MapUpdates           agent -> slam_server -> map_server, every process sanitized
+THREAD_SUITES='Backend|GraphOptimizer|TrackingLoss|AgentRunner|WebServerTest|ViewerModel|MapUpdates'
+# The executables of those tests and the processes they start.
+THREAD_TARGETS="map_core_test map_concurrency_test map_service_test voxel_delta_test voxel_mirror_test
+  dds_test dds_echo agent_stream_test frame_intake_test slam_node_process_test wire_messages_test
+  backend_tests slam_core_test agent_runner_test web_server_test viewer_model_test map_updates_test
+  sensor_agent slam_server map_server"
+
+if [[ $do_build == 1 ]]; then
+  mkdir -p "$build_dir"
+  start=$(date +%s)
+  log "configure $build_dir"
+  nice -n 19 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DRGBD_SANITIZE="$sanitize" \
+    -DRGBD_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >"$build_dir/configure.log" 2>&1 ||
+    { cat "$build_dir/configure.log"; exit 1; }
+  targets=()
+  # thread: only what the threaded tests run (THREAD_TARGETS), not the whole project.
+  # shellcheck disable=SC2206
+  [[ $mode == thread ]] && targets=(--target $THREAD_TARGETS)
+  log "build (-j$jobs${targets:+, threaded tests only})"
+  nice -n 19 cmake --build "$build_dir" -j "$jobs" "${targets[@]}" >"$build_dir/build.log" 2>&1 ||
+    { tail -80 "$build_dir/build.log"; exit 1; }
+  log "built in $(($(date +%s) - start)) s"
+fi
+
+cd "$build_dir"
+start=$(date +%s)
+status=0
+if [[ $mode == address ]]; then
+  log "ctest (all tests)"
+  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 "${ctest_extra[@]}" || status=$?
+else
+  log "ctest (threaded tests: labels map, dds, node, wire; suites $THREAD_SUITES)"
+  if [[ ${#ctest_extra[@]} -gt 0 ]]; then
+    nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 "${ctest_extra[@]}" || status=$?
+  else
+    # Two passes: ctest ORs neither -L with -R nor two -R, so one pass per selector.
+    nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -L '^(map|dds|node|wire)$' || status=$?
+    nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -R "^($THREAD_SUITES)\\." || status=$?
+  fi
+fi
+log "ctest took $(($(date +%s) - start)) s, status $status"
+exit "$status"

@@ -50,7 +50,14 @@ fi
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:report_error_type=1"
 if [[ $mode == address ]]; then
   # detect_leaks: LSan at exit. tests/lsan.supp lists third-party leaks only.
-  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:check_initialization_order=1:strict_init_order=1:detect_stack_use_after_return=1"
+  # new_delete_type_mismatch=0: Fast DDS 2.9.1 (Debian) deletes the
+  # statistics part of every RTPSWriter and RTPSReader (StatisticsWriterImpl,
+  # StatisticsReaderImpl) through a base without a virtual destructor, so
+  # every process that closes a DDS endpoint aborts on it inside
+  # libfastrtps; ASan cannot limit this check to one library, so it is off.
+  # Every other heap check (overflow, use after free, double free,
+  # malloc/delete mismatch) stays on.
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:check_initialization_order=1:strict_init_order=1:detect_stack_use_after_return=1:new_delete_type_mismatch=0"
   export LSAN_OPTIONS="suppressions=$root/tests/lsan.supp:print_suppressions=0"
 else
   # history_size: longer stacks of the earlier access in race reports.

@@ -29,7 +29,7 @@ std::vector<uint8_t> bytes_of(const Message& message) {
 template <typename Type, typename Message>
 bool checked_deserialize(const std::vector<uint8_t>& bytes, Message* out) {
   eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size() + 1));
-  std::memcpy(payload.data, bytes.data(), bytes.size());
+  if (!bytes.empty()) std::memcpy(payload.data, bytes.data(), bytes.size());
   payload.length = static_cast<uint32_t>(bytes.size());
   detail::CheckedType<Type> type;
   return type.deserialize(&payload, out);

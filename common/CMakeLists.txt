@@ -3,6 +3,7 @@
 add_library(rgbd_common
   allocator_tuning.cpp
   camera.cpp
+  checksum.cpp
   config.cpp
   logging.cpp
   map_update.cpp

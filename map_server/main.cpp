@@ -49,7 +49,13 @@ int main(int argc, char** argv) {
                  "takes map_query save requests");
   app.add_option("--map-dir", node.map_dir,
                  "folder where map_query save requests may write (default: --map-out's)");
-  app.add_option("--load", load, "start from this .bt or .ot map (a restarted server)");
+  auto* load_option =
+      app.add_option("--load", load, "start from this .bt or .ot map (its keyframes are unknown)");
+  bool resume = false;
+  app.add_flag("--resume", resume,
+               "after a crash: go on from the last autosave (autosave.path + \".state\", if it "
+               "exists), taking the keyframe history's keyframes already in it as integrated")
+      ->excludes(load_option);
   app.add_option("--drain-timeout", drain_timeout_s,
                  "at shutdown, seconds to wait for queued integration before saving")
       ->capture_default_str();
@@ -77,7 +83,28 @@ int main(int argc, char** argv) {
   }
   log->debug("configuration:\n{}", config->to_yaml());
 
+  if (resume && config->autosave.path.empty()) {
+    std::fprintf(stderr, "map_server: --resume needs autosave.path in the configuration\n");
+    return 2;
+  }
+
   rgbd::map::OccupancyMap map(*config);
+  if (resume) {
+    const std::string state = rgbd::map::OccupancyMap::resume_state_path(config->autosave.path);
+    if (!std::filesystem::exists(state)) {
+      log->info("resume: no saved state at {}, starting an empty map", state);
+    } else if (rgbd::Status resumed = map.resume(state); !resumed) {
+      std::fprintf(stderr, "map_server: resume: %s\n", resumed.error().c_str());
+      return 2;
+    } else {
+      const rgbd::map::MapStats s = map.stats();
+      log->info(
+          "resumed from {}: map version {} (graph {}), {} nodes, {} keyframes awaiting their "
+          "clouds from the keyframe history",
+          state, s.version.map_version, s.version.graph_version, s.tree_nodes,
+          s.keyframes_awaiting);
+    }
+  }
   if (!load.empty()) {
     if (rgbd::Status loaded = map.load(load); !loaded) {
       std::fprintf(stderr, "map_server: %s\n", loaded.error().c_str());
@@ -116,11 +143,15 @@ int main(int argc, char** argv) {
   for (const auto& [reason, count] : status.rejected)
     reasons += " " + reason + "=" + std::to_string(count);
   std::fprintf(stderr,
-               "map: version %llu (graph %llu), %zu keyframes, %zu nodes, tree %.1f MB, clouds "
-               "%.1f MB; integration mean %.1f ms, max %.1f ms; %llu re-integrations (last %.0f "
-               "ms, %llu keyframes re-integrated)\n",
+               "map: version %llu (graph %llu), %zu keyframes (%llu integrated here, %llu "
+               "resumed and back, %zu awaited, %llu missing), %zu nodes, tree %.1f MB, clouds %.1f "
+               "MB; integration mean %.1f ms, max %.1f ms; %llu re-integrations (last %.0f ms, "
+               "%llu keyframes re-integrated)\n",
                static_cast<unsigned long long>(s.version.map_version),
-               static_cast<unsigned long long>(s.version.graph_version), s.keyframes, s.tree_nodes,
+               static_cast<unsigned long long>(s.version.graph_version), s.keyframes,
+               static_cast<unsigned long long>(s.keyframes_integrated),
+               static_cast<unsigned long long>(s.keyframes_restored), s.keyframes_awaiting,
+               static_cast<unsigned long long>(s.keyframes_restored_missing), s.tree_nodes,
                s.tree_memory_bytes / 1e6, s.cloud_memory_bytes / 1e6, s.mean_integration_ms,
                s.max_integration_ms, static_cast<unsigned long long>(s.reintegrations_completed),
                s.last_reintegration_ms, static_cast<unsigned long long>(s.keyframes_reintegrated));

@@ -86,6 +86,20 @@ class ChildProcess {
     return ss.str();
   }
 
+  // Waits until `text` appears in the child's log: the time it took, or
+  // -1 ms after `timeout`.
+  std::chrono::milliseconds wait_for_output(const std::string& text,
+                                            std::chrono::milliseconds timeout) const {
+    const auto start = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - start < timeout) {
+      if (output().find(text) != std::string::npos)
+        return std::chrono::duration_cast<std::chrono::milliseconds>(
+            std::chrono::steady_clock::now() - start);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return std::chrono::milliseconds(-1);
+  }
+
  private:
   pid_t pid_ = -1;
   bool exited_ = false;

@@ -33,8 +33,9 @@ limits:                        # per request
   max_grid_cells: 1000000
 
 autosave:                      # periodic save by the map's worker; off unless both are set
-  path: ""                     # .bt (occupancy) or .ot (log-odds)
+  path: ""                     # .bt (occupancy) or .ot (log-odds); path + ".state" is for --resume
   period_s: 0
+  resume_wait_s: 30            # after --resume, a graph waits this long for the restored keyframes' clouds
 
 updates:                       # map/updates for viewers: occupied leaves, deltas + periodic snapshots
   period_s: 0.5                # publish at most this often, when the map changed; 0 = off

@@ -104,10 +104,13 @@ template <typename V>
 void fields(V& v, MapConfig::Autosave& c) {
   v.field("path", c.path);
   v.field("period_s", c.period_s);
+  v.field("resume_wait_s", c.resume_wait_s);
 }
 
 void check(ConfigReader& r, const MapConfig::Autosave& c) {
   r.require(std::isfinite(c.period_s) && c.period_s >= 0.0, "period_s", ">= 0");
+  r.require(std::isfinite(c.resume_wait_s) && c.resume_wait_s >= 0.0 && c.resume_wait_s <= 3600.0,
+            "resume_wait_s", "0 .. 3600");
   r.require(c.path.empty() || ends_with(c.path, ".bt") || ends_with(c.path, ".ot"), "path",
             "empty or a .bt / .ot file");
   r.require(c.period_s == 0.0 || !c.path.empty(), "path", "set when period_s > 0");

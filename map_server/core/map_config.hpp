@@ -59,9 +59,13 @@ struct MapConfig {
   } limits;
 
   // Periodic save by the map's worker; off unless both are set.
+  // Every autosave also writes path + ".state" for map_server --resume.
   struct Autosave {
     std::string path;       // .bt (occupancy only) or .ot (log-odds); "" = off
     double period_s = 0.0;  // 0 = off
+    // After a resume, how long a graph waits for the restored keyframes'
+    // clouds to come back before re-integrating without the missing ones.
+    double resume_wait_s = 30.0;
   } autosave;
 
   // map/updates: the occupied leaves for viewers, as deltas with a periodic

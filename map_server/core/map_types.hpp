@@ -135,6 +135,11 @@ struct MapStats {
   bool has_loaded_base = false;  // a loaded file lies under the keyframes
 
   uint64_t keyframes_integrated = 0;  // into the live map
+  // After OccupancyMap::resume: restored keyframes whose clouds came back
+  // (not integrated again), those still awaited, and those given up on.
+  uint64_t keyframes_restored = 0;
+  size_t keyframes_awaiting = 0;
+  uint64_t keyframes_restored_missing = 0;
   uint64_t keyframes_rejected = 0;
   uint64_t graphs_received = 0;
   uint64_t graphs_applied = 0;          // evaluated (a newer one may have replaced a queued one)

@@ -84,11 +84,12 @@ struct KeyframeJob {
 struct GraphJob {
   GraphRecord graph;
 };
-struct LoadJob {
-  std::unique_ptr<octomap::OcTree> tree;
+// load() and resume(): the map is replaced by a file's content.
+struct ReplaceJob {
+  detail::ResumeState state;
   std::shared_ptr<std::promise<Status>> done;
 };
-using Job = std::variant<KeyframeJob, GraphJob, LoadJob>;
+using Job = std::variant<KeyframeJob, GraphJob, ReplaceJob>;
 
 }  // namespace
 
@@ -111,13 +112,17 @@ struct OccupancyMap::Impl {
   void run();
   void process(KeyframeJob& job);
   void process(GraphJob& job);
-  void process(LoadJob& job);
+  void process(ReplaceJob& job);
+  Status replace(detail::ResumeState state);
+  bool holding_graph() const;
+  void release_pending_graph();
   void evaluate_graph(uint64_t graph_version);
   void reintegration_step();
   void finish_reintegration();
   void integrate(const PackedCloud& cloud, const Pose& pose, detail::KeyUpdate& out);
   void maybe_autosave(bool force);
   Status save(const std::string& path) const;
+  Status save_resume_state(const std::string& path) const;
 
   MapConfig config;
   double max_abs_translation = 0.0;
@@ -146,6 +151,11 @@ struct OccupancyMap::Impl {
   std::map<int64_t, Entry> keyframes;
   std::unordered_map<int64_t, Pose> graph_poses;  // newest graph pose per keyframe id
   std::unique_ptr<octomap::OcTree> base;          // a loaded file under the keyframes
+  std::string base_ot;                            // base serialized (.ot), for the resume state
+  // After resume(): keyframes in the tree whose clouds have not come back
+  // yet, with the pose they were integrated at.
+  std::map<int64_t, Pose> awaiting;
+  Clock::time_point resume_deadline;  // a graph waits for `awaiting` until then
   struct Reintegration {
     std::vector<std::pair<int64_t, Pose>> todo;
     size_t next = 0;
@@ -154,6 +164,7 @@ struct OccupancyMap::Impl {
     Clock::time_point start;
   };
   std::optional<Reintegration> reintegration;
+  // A graph that waits for a running re-integration or for restored clouds.
   std::optional<uint64_t> pending_graph_version;
   detail::KeyUpdateBuilder builder;
   detail::KeyUpdate update;
@@ -196,8 +207,8 @@ OccupancyMap::Impl::~Impl() {
   queue_cv.notify_all();
   if (worker.joinable()) worker.join();
   for (Job& job : queue)
-    if (auto* load = std::get_if<LoadJob>(&job))
-      load->done->set_value(Status::failure("the map shut down before the load"));
+    if (auto* replace = std::get_if<ReplaceJob>(&job))
+      replace->done->set_value(Status::failure("the map shut down before the load"));
   maybe_autosave(true);
 }
 
@@ -272,8 +283,12 @@ void OccupancyMap::Impl::run() {
     {
       std::unique_lock<std::mutex> lock(queue_mutex);
       const auto ready = [&] { return stopping || !queue.empty() || reintegration.has_value(); };
-      if (config.autosave.period_s > 0.0)
-        queue_cv.wait_until(lock, next_autosave, ready);
+      std::optional<Clock::time_point> wake;
+      if (config.autosave.period_s > 0.0) wake = next_autosave;
+      if (pending_graph_version && !awaiting.empty())
+        wake = wake ? std::min(*wake, resume_deadline) : resume_deadline;
+      if (wake)
+        queue_cv.wait_until(lock, *wake, ready);
       else
         queue_cv.wait(lock, ready);
       if (stopping) return;
@@ -287,17 +302,32 @@ void OccupancyMap::Impl::run() {
     // reach the live map while a re-integration is under way.
     if (job) std::visit([this](auto& j) { process(j); }, *job);
     if (reintegration) reintegration_step();
+    release_pending_graph();
     maybe_autosave(false);
     {
       std::lock_guard<std::mutex> lock(queue_mutex);
       busy = false;
-      reintegrating = reintegration.has_value();
+      reintegrating = reintegration.has_value() || pending_graph_version.has_value();
       if (queue.empty() && !reintegrating) idle_cv.notify_all();
     }
   }
 }
 
 void OccupancyMap::Impl::process(KeyframeJob& job) {
+  if (auto restored = awaiting.find(job.id); restored != awaiting.end()) {
+    // Already in the resumed tree: keep the cloud for re-integrations only.
+    const size_t bytes = job.cloud.bytes();
+    keyframes[job.id] = Entry{std::move(job.cloud), restored->second};
+    awaiting.erase(restored);
+    if (awaiting.empty())
+      get_logger("map.core")
+          ->info("resume: every resumed keyframe is back ({} clouds)", keyframes.size());
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++counters.keyframes_restored;
+    counters.keyframes_awaiting = awaiting.size();
+    cloud_bytes += bytes;
+    return;
+  }
   // A graph may have placed this keyframe before its record arrived.
   if (auto g = graph_poses.find(job.id); g != graph_poses.end()) job.pose = g->second;
   const auto start = Clock::now();
@@ -328,7 +358,7 @@ void OccupancyMap::Impl::process(KeyframeJob& job) {
   s.max_integration_ms = std::max(s.max_integration_ms, integration_ms);
   s.mean_integration_ms += (integration_ms - s.mean_integration_ms) / s.keyframes_integrated;
   cloud_bytes += bytes;
-  s.keyframes = keyframes.size();
+  s.keyframes = keyframes.size() + awaiting.size();
 }
 
 void OccupancyMap::Impl::process(GraphJob& job) {
@@ -338,11 +368,36 @@ void OccupancyMap::Impl::process(GraphJob& job) {
     std::lock_guard<std::mutex> lock(stats_mutex);
     ++counters.graphs_applied;
   }
-  if (reintegration) {
+  if (reintegration || holding_graph()) {
     pending_graph_version = job.graph.version;
     return;
   }
   evaluate_graph(job.graph.version);
+}
+
+// A re-integration rebuilds from the clouds the map holds: one started
+// before the restored keyframes' clouds are back would drop them.
+bool OccupancyMap::Impl::holding_graph() const {
+  return !awaiting.empty() && Clock::now() < resume_deadline;
+}
+
+void OccupancyMap::Impl::release_pending_graph() {
+  if (!pending_graph_version || reintegration || holding_graph()) return;
+  if (!awaiting.empty()) {
+    get_logger("map.core")
+        ->warn(
+            "{} resumed keyframes did not come back in the keyframe history within {:.0f} s: "
+            "the next re-integration leaves them out",
+            awaiting.size(), config.autosave.resume_wait_s);
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    counters.keyframes_restored_missing += awaiting.size();
+    awaiting.clear();
+    counters.keyframes_awaiting = 0;
+    counters.keyframes = keyframes.size();
+  }
+  const uint64_t v = *pending_graph_version;
+  pending_graph_version.reset();
+  evaluate_graph(v);
 }
 
 void OccupancyMap::Impl::evaluate_graph(uint64_t graph_version) {
@@ -412,29 +467,41 @@ void OccupancyMap::Impl::finish_reintegration() {
   get_logger("map.core")
       ->debug("graph {}: re-integrated {} keyframes in {:.0f} ms", r.graph_version, r.todo.size(),
               elapsed);
-  if (pending_graph_version) {
-    const uint64_t v = *pending_graph_version;
-    pending_graph_version.reset();
-    evaluate_graph(v);
-  }
 }
 
-void OccupancyMap::Impl::process(LoadJob& job) {
+void OccupancyMap::Impl::process(ReplaceJob& job) {
+  detail::ResumeState& state = job.state;
   reintegration.reset();
   pending_graph_version.reset();
   {
     std::lock_guard<std::mutex> lock(queue_mutex);
     for (const auto& [id, entry] : keyframes) submitted_ids.erase(id);
+    for (const auto& [id, pose] : awaiting) submitted_ids.erase(id);
   }
   keyframes.clear();
-  base = std::make_unique<octomap::OcTree>(*job.tree);
-  install_tree(std::move(job.tree), 0);
+  awaiting = std::map<int64_t, Pose>(state.keyframes.begin(), state.keyframes.end());
+  resume_deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(config.autosave.resume_wait_s));
+  base = std::move(state.base);
+  base_ot.clear();
+  if (base) {
+    auto bytes = detail::serialize_tree(*base, MapFormat::kFull);
+    if (bytes) base_ot = std::move(*bytes);
+  }
+  {
+    // Versions go on from the saved map's, so that no reader sees one twice.
+    std::lock_guard<std::mutex> select(select_mutex);
+    published.map_version = std::max(published.map_version, state.map_version);
+  }
+  install_tree(std::move(state.tree), state.graph_version);
   {
     std::lock_guard<std::mutex> lock(stats_mutex);
-    counters.keyframes = 0;
-    counters.has_loaded_base = true;
+    counters.keyframes = awaiting.size();
+    counters.keyframes_awaiting = awaiting.size();
+    counters.has_loaded_base = base != nullptr;
     cloud_bytes = 0;
-    base_bytes = base->memoryUsage();
+    base_bytes = base ? base->memoryUsage() : 0;
   }
   job.done->set_value(Status::success());
 }
@@ -451,6 +518,26 @@ Status OccupancyMap::Impl::save(const std::string& path) const {
   return detail::write_file_atomically(path, *bytes);
 }
 
+// The worker calls this between jobs, when the published tree holds exactly
+// the keyframes' integrated poses (and the restored ones still awaited).
+Status OccupancyMap::Impl::save_resume_state(const std::string& path) const {
+  std::vector<std::pair<int64_t, Pose>> integrated;
+  integrated.reserve(keyframes.size() + awaiting.size());
+  for (const auto& [id, entry] : keyframes) integrated.emplace_back(id, entry.integrated);
+  integrated.insert(integrated.end(), awaiting.begin(), awaiting.end());
+  std::sort(integrated.begin(), integrated.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  MapVersion version;
+  auto tree = with_front([&](const octomap::OcTree& t, const MapVersion& v) {
+    version = v;
+    return detail::serialize_tree(t, MapFormat::kFull);
+  });
+  if (!tree) return Status::failure(tree.error());
+  return detail::write_file_atomically(
+      path, detail::serialize_resume_state(*tree, base ? &base_ot : nullptr, integrated,
+                                           version.map_version, version.graph_version));
+}
+
 void OccupancyMap::Impl::maybe_autosave(bool force) {
   if (config.autosave.path.empty() || config.autosave.period_s <= 0.0) return;
   const auto now = Clock::now();
@@ -463,7 +550,8 @@ void OccupancyMap::Impl::maybe_autosave(bool force) {
     std::lock_guard<std::mutex> lock(stats_mutex);
     if (version == last_saved_version) return;
   }
-  const Status s = save(config.autosave.path);
+  Status s = save(config.autosave.path);
+  if (s) s = save_resume_state(detail::resume_state_path(config.autosave.path));
   std::lock_guard<std::mutex> lock(stats_mutex);
   if (s) {
     last_saved_version = version;
@@ -649,14 +737,31 @@ Status OccupancyMap::save(const std::string& path) const {
 Status OccupancyMap::load(const std::string& path) {
   auto tree = detail::read_tree_file(path, impl_->config);
   if (!tree) return Status::failure(tree.error());
+  detail::ResumeState state;
+  state.base = std::make_unique<octomap::OcTree>(**tree);
+  state.tree = std::move(*tree);
+  return impl_->replace(std::move(state));
+}
+
+Status OccupancyMap::resume(const std::string& state_path) {
+  auto state = detail::read_resume_state(state_path, impl_->config);
+  if (!state) return Status::failure(state.error());
+  return impl_->replace(std::move(*state));
+}
+
+std::string OccupancyMap::resume_state_path(const std::string& autosave_path) {
+  return detail::resume_state_path(autosave_path);
+}
+
+Status OccupancyMap::Impl::replace(detail::ResumeState state) {
   auto done = std::make_shared<std::promise<Status>>();
   std::future<Status> result = done->get_future();
   {
-    std::lock_guard<std::mutex> lock(impl_->queue_mutex);
-    if (impl_->stopping) return Status::failure("the map is shutting down");
-    impl_->queue.push_back(LoadJob{std::move(*tree), done});
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    if (stopping) return Status::failure("the map is shutting down");
+    queue.push_back(ReplaceJob{std::move(state), done});
   }
-  impl_->queue_cv.notify_one();
+  queue_cv.notify_one();
   return result.get();
 }
 

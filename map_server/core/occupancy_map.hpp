@@ -105,6 +105,23 @@ class OccupancyMap {
   // to swap the tree in (it abandons a running re-integration).
   Status load(const std::string& path);
 
+  // Restarts from the autosave's resume state (autosave.path + ".state",
+  // written with every autosave): its tree is published at once, so queries
+  // are answered before anything else arrives, and map_version goes on from
+  // the saved one. The keyframes in that tree count as integrated: when
+  // their records come again (the SLAM server's keyframe history), only
+  // their clouds are kept, for later re-integrations, so none is integrated
+  // twice; keyframes the state does not hold are integrated as usual. A
+  // graph waits until every restored keyframe's cloud is back (at most
+  // autosave.resume_wait_s): a re-integration without a cloud would drop
+  // that keyframe from the map. It assumes the same SLAM session (keyframe
+  // ids of a new session would be taken for the restored ones). Fails with
+  // the reason on an unreadable, truncated or corrupt state or another
+  // resolution, leaving the map as it was.
+  Status resume(const std::string& state_path);
+  // Where the autosave writes the resume state for this autosave path.
+  static std::string resume_state_path(const std::string& autosave_path);
+
   // Runs visit on the published tree and its version (for queries not
   // offered here). The worker's next publication waits while it runs:
   // keep it short; never call back into the map.

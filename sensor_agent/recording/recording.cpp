@@ -13,6 +13,7 @@
 #include <limits>
 #include <utility>
 
+#include "common/checksum.hpp"
 #include "common/logging.hpp"
 #include "common/timing.hpp"
 #include "rgbd_proto/rgbd_recording.pb.h"
@@ -39,26 +40,6 @@ constexpr uint32_t kMaxTrailerBytes = 4096;
 
 std::shared_ptr<spdlog::logger> logger() {
   return get_logger("agent.recording");
-}
-
-// CRC-32 as zlib and PNG compute it, so a file can be checked with any
-// standard tool (e.g. Python's zlib.crc32).
-constexpr std::array<uint32_t, 256> make_crc_table() {
-  std::array<uint32_t, 256> table{};
-  for (uint32_t i = 0; i < 256; ++i) {
-    uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
-    table[i] = c;
-  }
-  return table;
-}
-constexpr std::array<uint32_t, 256> kCrcTable = make_crc_table();
-
-uint32_t crc32(const void* data, size_t size) {
-  const auto* p = static_cast<const uint8_t*>(data);
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < size; ++i) c = kCrcTable[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
 }
 
 void put_u32(char* out, uint32_t v) {

@@ -84,3 +84,13 @@ rgbd_add_test(agent_restart_test
   SERIAL)
 target_compile_definitions(agent_restart_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(agent_restart_test slam_server sensor_agent)
+
+# kill -9 of the map server mid-run, then map_server --resume: answers from
+# the autosave at once and takes no keyframe of the history twice.
+rgbd_add_test(map_recovery_test
+  SOURCES map_recovery_test.cpp
+  LIBS rgbd_planner_client
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(map_recovery_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(map_recovery_test slam_server sensor_agent map_server)

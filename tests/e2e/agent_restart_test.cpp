@@ -62,18 +62,6 @@ class AgentRestart : public ::testing::Test {
   const std::string domain_ = "226";
 };
 
-// Waits until `text` appears in the process's log; the time it took, or -1 s.
-std::chrono::milliseconds wait_for_log(const test::ChildProcess& p, const std::string& text,
-                                       std::chrono::seconds timeout) {
-  const auto start = Clock::now();
-  while (Clock::now() - start < timeout) {
-    if (p.output().find(text) != std::string::npos)
-      return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - start);
-    std::this_thread::sleep_for(20ms);
-  }
-  return std::chrono::milliseconds(-1000);
-}
-
 TEST_F(AgentRestart, KilledAgentIsNoticedAndANewStreamContinuesTheSameMap) {
   RGBD_REQUIRE_DATA(kFr1);
   test::ChildProcess server({kBin + "/slam_server", "--dds", "--domain", domain_, "--dds-xml", kXml,
@@ -81,12 +69,12 @@ TEST_F(AgentRestart, KilledAgentIsNoticedAndANewStreamContinuesTheSameMap) {
                             path("server.log"));
   auto first = agent("agent1.log", {"--pace", "recorded", "--qos", "replay"});
   // About 70 frames at 30 Hz, then the agent dies without a word.
-  ASSERT_GE(wait_for_log(server, "stream starts at frame 0", 60s).count(), 0) << server.output();
+  ASSERT_GE(server.wait_for_output("stream starts at frame 0", 60s).count(), 0) << server.output();
   std::this_thread::sleep_for(2300ms);
   ASSERT_TRUE(first->running()) << first->output();
   first->signal(SIGKILL);
   EXPECT_EQ(first->wait(10s), -1);  // killed by the signal
-  const auto noticed = wait_for_log(server, "liveliness ended", 10s);
+  const auto noticed = server.wait_for_output("liveliness ended", 10s);
   ASSERT_GE(noticed.count(), 0) << server.output();
   std::printf("agent death noticed %lld ms after SIGKILL (liveliness lease 1000 ms)\n",
               static_cast<long long>(noticed.count()));

@@ -1,7 +1,7 @@
 # Unit tests of the map core on the synthetic desk scene (5 cm voxels).
 rgbd_add_test(map_core_test
   SOURCES map_config_test.cpp keyframe_cloud_test.cpp key_update_test.cpp occupancy_map_test.cpp
-          map_queries_test.cpp map_files_test.cpp
+          map_queries_test.cpp map_files_test.cpp map_resume_test.cpp
   LIBS rgbd_map_core rgbd_sources rgbd_codecs
   LABELS map)
 target_compile_definitions(map_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

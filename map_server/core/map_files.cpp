@@ -116,7 +116,11 @@ Result<Header> parse_header(const std::string& bytes, const std::string& first_l
     fields >> key;
     if (key == "data") {
       if (h.id.empty() || !have_size || !have_res) return R::failure("incomplete header");
-      h.data = static_cast<size_t>(in.tellg());
+      // A "data" line without a newline ends the stream: tellg() is then -1.
+      const std::streamoff at = in.tellg();
+      if (at < 0 || static_cast<size_t>(at) > bytes.size())
+        return R::failure("nothing after the 'data' line");
+      h.data = static_cast<size_t>(at);
       return h;
     }
     if (key == "id") fields >> h.id;
@@ -128,7 +132,7 @@ Result<Header> parse_header(const std::string& bytes, const std::string& first_l
 
 // .ot node: float log-odds, a byte of child flags, then the children.
 bool check_full_node(const std::string& b, size_t& at, unsigned depth, size_t& nodes) {
-  if (at + sizeof(float) + 1 > b.size()) return false;
+  if (at > b.size() || b.size() - at < sizeof(float) + 1) return false;
   float value;
   std::memcpy(&value, b.data() + at, sizeof(float));
   const auto children = static_cast<unsigned char>(b[at + sizeof(float)]);
@@ -144,7 +148,7 @@ bool check_full_node(const std::string& b, size_t& at, unsigned depth, size_t& n
 // .bt inner node: two bytes of 2-bit child codes (00 unknown, 01 occupied,
 // 10 free, 11 inner), then the inner children.
 bool check_binary_node(const std::string& b, size_t& at, unsigned depth, size_t& nodes) {
-  if (depth >= kMaxDepth || at + 2 > b.size()) return false;
+  if (depth >= kMaxDepth || at > b.size() || b.size() - at < 2) return false;
   const unsigned codes = static_cast<unsigned char>(b[at]) |
                          static_cast<unsigned>(static_cast<unsigned char>(b[at + 1])) << 8;
   at += 2;

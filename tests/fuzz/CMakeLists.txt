@@ -31,6 +31,7 @@ endforeach()
 rgbd_add_fuzzer(fuzz_jpeg SOURCES fuzz_jpeg.cpp LIBS rgbd_codecs)
 rgbd_add_fuzzer(fuzz_frame_message SOURCES fuzz_frame_message.cpp LIBS rgbd_wire rgbd_idl)
 rgbd_add_fuzzer(fuzz_map_request SOURCES fuzz_map_request.cpp LIBS rgbd_map_node rgbd_map_core rgbd_idl)
+rgbd_add_fuzzer(fuzz_map_state SOURCES fuzz_map_state.cpp LIBS rgbd_map_core)
 rgbd_add_fuzzer(fuzz_map_update SOURCES fuzz_map_update.cpp LIBS rgbd_wire rgbd_idl)
 rgbd_add_fuzzer(fuzz_recording SOURCES fuzz_recording.cpp LIBS rgbd_recording)
 rgbd_add_fuzzer(fuzz_config SOURCES fuzz_config.cpp
@@ -40,7 +41,7 @@ rgbd_add_fuzzer(fuzz_tum SOURCES fuzz_tum.cpp LIBS rgbd_common)
 # Writes the generated seeds (make_seeds.sh); an ordinary program.
 add_executable(fuzz_seed_writer seed_writer.cpp)
 target_link_libraries(fuzz_seed_writer PRIVATE rgbd_wire rgbd_idl rgbd_recording rgbd_codecs
-                                               opencv_imgcodecs opencv_imgproc)
+                                               rgbd_map_core opencv_imgcodecs opencv_imgproc)
 target_include_directories(fuzz_seed_writer PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(fuzz_seed_writer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
 rgbd_set_warnings(fuzz_seed_writer)

@@ -8,13 +8,14 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
-#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+#include "common/checksum.hpp"
 
 namespace rgbd::fuzz {
 
@@ -64,20 +65,10 @@ class MemFile {
   std::string path_;
 };
 
-// CRC-32 (IEEE 802.3, zlib's crc32): PNG chunks and recording records.
+// CRC-32 (IEEE 802.3, zlib's crc32): PNG chunks, recording records, map
+// resume states.
 inline uint32_t crc32(const uint8_t* data, size_t size) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0xEDB88320u : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < size; ++i) c = table[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
+  return ::rgbd::crc32(data, size);
 }
 
 // Adler-32 (RFC 1950): the RVL stream's checksum.

@@ -44,7 +44,7 @@ while [[ $# -gt 0 ]]; do
 done
 findings=${findings:-$build_dir/findings}
 all_targets="fuzz_depth_png16 fuzz_depth_zstd fuzz_depth_rvl fuzz_jpeg fuzz_frame_message
-  fuzz_map_request fuzz_map_update fuzz_recording fuzz_config fuzz_tum"
+  fuzz_map_request fuzz_map_update fuzz_map_state fuzz_recording fuzz_config fuzz_tum"
 targets=$(echo ${targets:-$all_targets})  # one line, single spaces
 
 log() { echo "run_fuzzers: $*"; }

@@ -28,6 +28,8 @@
 #include "common/dds/map_messages.hpp"
 #include "common/map_update.hpp"
 #include "common/voxel_key.hpp"
+#include "map_server/core/map_files.hpp"
+#include "map_server/core/tree_queries.hpp"
 #include "rgbd_msg/rgbd_framePubSubTypes.h"
 #include "rgbd_msg/rgbd_mapPubSubTypes.h"
 #include "sensor_agent/recording/recording.hpp"
@@ -316,6 +318,27 @@ void recording_seeds(const TinyFrame& t) {
   fs::remove_all(tmp);
 }
 
+// A map server's resume state: a small tree and two keyframes, as the
+// autosave writes it (the fuzz target recomputes the CRC-32 itself, so the
+// seed is the state without its last four bytes).
+void map_state_seeds() {
+  octomap::OcTree tree(0.05);
+  for (int i = 0; i < 40; ++i)
+    tree.updateNode(octomap::point3d(0.05f * i, 0.1f * (i % 3), 1.0f), i % 4 != 0);
+  const std::string tree_ot =
+      must(rgbd::map::detail::serialize_tree(tree, rgbd::map::MapFormat::kFull), "serialize tree");
+  rgbd::Pose second = rgbd::Pose::Identity();
+  second.translation() = Eigen::Vector3d(0.1, 0.0, 0.2);
+  const std::string state = rgbd::map::detail::serialize_resume_state(
+      tree_ot, nullptr, {{1, rgbd::Pose::Identity()}, {4, second}}, 9, 3);
+  write_seed("fuzz_map_state", "seed_two_keyframes",
+             Bytes(state.begin(), state.end() - sizeof(uint32_t)));
+  const std::string with_base =
+      rgbd::map::detail::serialize_resume_state(tree_ot, &tree_ot, {}, 1, 0);
+  write_seed("fuzz_map_state", "seed_base",
+             Bytes(with_base.begin(), with_base.end() - sizeof(uint32_t)));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -331,6 +354,7 @@ int main(int argc, char** argv) {
   map_request_seeds();
   map_update_seeds();
   recording_seeds(t);
+  map_state_seeds();
   std::printf("seeds written to %s\n", g_out.c_str());
   return 0;
 }

@@ -151,6 +151,17 @@ TEST_F(MapFiles, BadFilesAndPathsFailWithTheReason) {
       << "# Octomap OcTree file\nid Nonsense\nsize 3\nres 0.05\ndata\n";
   EXPECT_FALSE(map.load(path("garbage.bt")).ok());
   EXPECT_FALSE(map.load(path("garbage.ot")).ok());
+  // A header whose "data" line ends the file without a newline (found by
+  // fuzz_map_state: the data offset was read past the end).
+  for (const char* name : {"headless.ot", "headless.bt"}) {
+    std::ofstream(path(name)) << (std::string(name) == "headless.ot"
+                                      ? "# Octomap OcTree file\nid OcTree\nsize 1\nres 0.05\ndata"
+                                      : "# Octomap OcTree binary file\nid OcTree\nsize 1\nres "
+                                        "0.05\ndata");
+    const Status s = map.load(path(name));
+    ASSERT_FALSE(s.ok()) << name;
+    EXPECT_NE(s.error().find("nothing after"), std::string::npos) << s.error();
+  }
 
   // Truncated files of a real map.
   auto desk = map_with(1, test_config());

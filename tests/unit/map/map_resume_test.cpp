@@ -131,9 +131,11 @@ TEST_F(MapResume, AGraphStopsWaitingForCloudsThatNeverComeBack) {
 
   OccupancyMap map(config_);
   ASSERT_TRUE(map.resume(state_path()).ok());
-  ASSERT_TRUE(map.apply_graph(graph).ok());
-  // Keyframe 3 is not in the history any more.
+  // Keyframe 3 is not in the history any more. (The clouds go in first so
+  // that a slow machine cannot pass the deadline before they are back.)
   for (size_t k = 0; k < 2; ++k) ASSERT_TRUE(map.insert_keyframe(scene.keyframes[k]).ok());
+  ASSERT_TRUE(map.wait_idle());
+  ASSERT_TRUE(map.apply_graph(graph).ok());
   ASSERT_TRUE(map.wait_idle(10.0));
   const MapStats s = map.stats();
   EXPECT_EQ(s.keyframes_restored, 2u);

@@ -12,6 +12,7 @@
 
 #include "clients/eval/eval_plots.hpp"
 #include "clients/eval/trajectory_eval.hpp"
+#include "common/file_io.hpp"
 #include "common/tum_io.hpp"
 
 namespace {

@@ -5,6 +5,7 @@ add_library(rgbd_common
   camera.cpp
   checksum.cpp
   config.cpp
+  file_io.cpp
   logging.cpp
   map_update.cpp
   rigid_fit.cpp

@@ -8,6 +8,8 @@
 #include <limits>
 #include <sstream>
 
+#include "common/file_io.hpp"
+
 namespace rgbd {
 
 Result<int64_t> parse_stamp(const std::string& text) {
@@ -123,21 +125,6 @@ Result<Trajectory> read_trajectory(const std::string& path) {
   });
   if (!s) return Result<Trajectory>::failure(s.error());
   return trajectory;
-}
-
-Status write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) return Status::failure("cannot write '" + tmp + "': " + std::strerror(errno));
-    out << content;
-    out.flush();
-    if (!out) return Status::failure("write to '" + tmp + "' failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return Status::failure("cannot rename '" + tmp + "' to '" + path +
-                           "': " + std::strerror(errno));
-  return Status::success();
 }
 
 Status write_trajectory(const std::string& path, const Trajectory& trajectory,

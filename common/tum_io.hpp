@@ -33,7 +33,4 @@ Result<Trajectory> read_trajectory(const std::string& path);
 Status write_trajectory(const std::string& path, const Trajectory& trajectory,
                         const std::string& header_comment = "");
 
-// Writes text to path through a temporary file and a rename.
-Status write_file_atomically(const std::string& path, const std::string& content);
-
 }  // namespace rgbd

@@ -100,6 +100,14 @@ int main(int argc, char** argv) {
   auto* o_xml =
       app.add_option("--dds-xml", cli.dds.xml, "Fast DDS XML profiles (default one_host.xml)");
   auto* o_profile = app.add_option("--dds-profile", cli.dds.profile, "participant profile");
+  // Not in the YAML configuration: a lossy link is for tests, never a deployment.
+  double test_loss = 0.0;
+  auto* o_test_loss =
+      app.add_option("--dds-test-loss", test_loss,
+                     "FOR TESTS ONLY: drop this percentage (0..100) of the DDS datagrams of user "
+                     "data, acks and heartbeats (Fast DDS's lossy test UDP transport replaces the "
+                     "profile's transports, no SHM)")
+          ->check(CLI::Range(0.0, 100.0));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off")
       ->capture_default_str();
   app.add_flag("--print-config", print_config, "print the effective configuration and exit");
@@ -182,7 +190,10 @@ int main(int argc, char** argv) {
   link_options.profile = config.dds.profile;
   link_options.domain = config.dds.domain;
   link_options.replay = config.effective_qos() == rgbd::agent::QosChoice::kReplay;
-  link_options.acks = config.pace_value() == rgbd::agent::Pace::kReliable;
+  // Every pace reads the consumer's acks: reliable pace is paced by them, the
+  // others count the frames no consumer acknowledged (a dead server, loss).
+  link_options.acks = true;
+  if (given(o_test_loss)) link_options.test_loss_percent = test_loss;
   // A window wider than the writer's history would block on the history, not on the acks.
   link_options.replay_depth = std::max(link_options.replay_depth, config.ack_window + 1);
   auto link = rgbd::agent::create_dds_link(link_options);

@@ -27,8 +27,16 @@ std::shared_ptr<spdlog::logger> logger() {
 constexpr uint64_t kLoggedBadFrames = 10;
 // Longest single sleep, so that a signal ends a wait promptly.
 constexpr milliseconds kSleepSlice{50};
-// A stop by signal flushes no longer than this: the user wants out.
+// A stop by signal, or a stream that failed, flushes no longer than this:
+// the user wants out, or the consumer is not taking frames anyway.
 constexpr milliseconds kStopFlushTimeout{2000};
+// A consumer that acknowledged frames and then none for this long while
+// frames go out is reported as gone (killed, hung, unplugged); the camera
+// rate (30 Hz) gives about 60 unacknowledged frames by then.
+constexpr milliseconds kConsumerSilence{2000};
+// At the end of a paced-by-the-clock stream, how long the last acks may take
+// (the consumer still works through its reader's history).
+constexpr milliseconds kLastAcksTimeout{1000};
 
 double seconds(std::chrono::steady_clock::duration d) {
   return duration<double>(d).count();
@@ -161,6 +169,7 @@ Status AgentRunner::stream() {
   progress_mark_ = *start_;
   progress_cpu_mark_ = start_cpu_;
   last_ack_progress_ = *start_;
+  last_ack_at_ = *start_;
 
   for (;;) {
     if (stop_requested()) {
@@ -223,9 +232,10 @@ Status AgentRunner::stream() {
       return link_.send(frame);
     }();
     if (!sent) {
+      drain_acks();
       if (options_.replay)
         return Status::failure("publishing frame " + std::to_string(frame.sequence) +
-                               " failed: " + sent.error());
+                               " failed: " + sent.error() + consumer_silence_text());
       ++stats_.dropped;
       logger()->debug("live frame {} not published: {}", frame.sequence, sent.error());
       continue;
@@ -254,7 +264,27 @@ void AgentRunner::take_ack(const FrameAckInfo& ack, uint64_t sent) {
   if (!last_acked_ || ack.seq > *last_acked_) {
     last_acked_ = ack.seq;
     last_ack_progress_ = Clock::now();
+    ++stats_.frames_acked;
+    if (consumer_silent_) {
+      consumer_silent_ = false;
+      logger()->info("the consumer acknowledges frames again (frame {}) after {:.1f} s", ack.seq,
+                     seconds(last_ack_progress_ - last_ack_at_));
+    }
+    last_ack_at_ = last_ack_progress_;
   }
+}
+
+void AgentRunner::drain_acks() {
+  while (auto ack = link_.next_ack(milliseconds(0))) take_ack(*ack, sent_bound());
+}
+
+std::string AgentRunner::consumer_silence_text() const {
+  if (stats_.frames_acked == 0) return {};
+  char text[128];
+  std::snprintf(text, sizeof text,
+                " (no acknowledgement from the consumer for %.1f s; last: frame %" PRIu64 ")",
+                seconds(Clock::now() - last_ack_at_), last_acked_.value_or(0));
+  return text;
 }
 
 Status AgentRunner::wait_for_window(uint64_t seq) {
@@ -288,16 +318,23 @@ Status AgentRunner::finish(bool stopped) {
   Status result = Status::success();
   // Reliable pace: the end goes out once the consumer has taken every frame,
   // so that it never sees the end before the last frame's turn.
-  if (!stopped && options_.pace == Pace::kReliable && stats_.last_seq) {
+  // The other paces wait briefly too, once a consumer acked: the count of
+  // unacknowledged frames would otherwise include the last few in its queue.
+  const bool reliable = options_.pace == Pace::kReliable;
+  if (!stopped && stats_.last_seq && (reliable || (stats_.frames_acked > 0 && !consumer_silent_))) {
     ScopedTimer timer(stages_, "ack_wait");
     const uint64_t sent = *stats_.last_seq + 1;
+    const milliseconds timeout = reliable ? options_.ack_timeout : kLastAcksTimeout;
+    const Clock::time_point wait_start = Clock::now();
     while (!last_acked_ || *last_acked_ < *stats_.last_seq) {
       if (stop_requested()) break;
       if (auto ack = link_.next_ack(kSleepSlice)) {
         take_ack(*ack, sent);
         continue;
       }
-      if (Clock::now() - last_ack_progress_ > options_.ack_timeout) {
+      const Clock::time_point since =
+          reliable ? last_ack_progress_ : std::max(last_ack_progress_, wait_start);
+      if (Clock::now() - since > timeout) {
         logger()->warn("the consumer acknowledged frames up to {} of {} before the timeout",
                        last_acked_ ? std::to_string(*last_acked_) : std::string("none"),
                        *stats_.last_seq);
@@ -313,14 +350,20 @@ Status AgentRunner::finish(bool stopped) {
   if (Status s = link_.send_status(status_record()); !s)
     logger()->warn("cannot send the last status: {}", s.error());
   if (options_.replay) {
-    const milliseconds timeout = stop_requested()
-                                     ? std::min(kStopFlushTimeout, options_.finish_timeout)
-                                     : options_.finish_timeout;
+    const milliseconds timeout =
+        stopped ? std::min(kStopFlushTimeout, options_.finish_timeout) : options_.finish_timeout;
     ScopedTimer timer(stages_, "flush");
     if (Status s = link_.flush(timeout); !s) {
       logger()->error("not every frame was acknowledged by the readers: {}", s.error());
       if (result) result = Status::failure("frames not acknowledged at the end: " + s.error());
     }
+  } else {
+    // Best-effort frames need no acks, but the end of stream does: a process
+    // that exits at once takes it along (seen under load), and the server
+    // then waits for a new stream instead of finishing.
+    ScopedTimer timer(stages_, "flush");
+    if (Status s = link_.flush(std::min(kStopFlushTimeout, options_.finish_timeout)); !s)
+      logger()->warn("the end of stream may not have reached every reader: {}", s.error());
   }
   if (recording_ != nullptr) {
     ScopedTimer timer(stages_, "record");
@@ -343,11 +386,27 @@ bool AgentRunner::sleep_until(Clock::time_point deadline) {
 }
 
 void AgentRunner::tick() {
+  drain_acks();
   const auto now = Clock::now();
+  // Only after a first ack: a consumer that never acks (a viewer, a
+  // recorder) is not a dead one.
+  if (!consumer_silent_ && stats_.frames_acked > 0 && stats_.last_seq && last_acked_ &&
+      *stats_.last_seq > *last_acked_ && now - last_ack_at_ > kConsumerSilence) {
+    consumer_silent_ = true;
+    ++stats_.consumer_silences;
+    logger()->warn(
+        "no frame acknowledgement from the consumer for {:.1f} s (last: frame {}, {} sent since): "
+        "it stopped or died; frames go on and are counted as unacknowledged",
+        seconds(now - last_ack_at_), *last_acked_, *stats_.last_seq - *last_acked_);
+  }
   if (now >= next_status_) {
     if (Status s = link_.send_status(status_record()); !s)
       logger()->debug("status not sent: {}", s.error());
     next_status_ = now + to_ms(options_.status_period_s);
+    const size_t subscribers = link_.subscribers();
+    if (subscribers_seen_ && subscribers != *subscribers_seen_)
+      logger()->info("frame subscribers: {} -> {}", *subscribers_seen_, subscribers);
+    subscribers_seen_ = subscribers;
   }
   if (now >= next_progress_) {
     const double dt = seconds(now - progress_mark_);
@@ -382,6 +441,9 @@ std::string AgentRunner::summary() const {
   for (const auto& [reason, count] : s.bad_by_reason)
     add("    bad (%s): %" PRIu64 "\n", reason.c_str(), count);
   if (s.stale_acks > 0) add("  stale acks ignored: %" PRIu64 "\n", s.stale_acks);
+  add("  acknowledged by a consumer: %" PRIu64 " of %" PRIu64 " sent, unacknowledged %" PRIu64
+      " (consumer silent %" PRIu64 " time(s))\n",
+      s.frames_acked, s.frames_sent, s.frames_unacked(), s.consumer_silences);
   const double n = s.frames_sent > 0 ? static_cast<double>(s.frames_sent) : 1.0;
   add("  bytes per frame: colour %.1f kB, depth %.1f kB, total %.1f kB\n",
       static_cast<double>(s.color_bytes) / n / 1e3, static_cast<double>(s.depth_bytes) / n / 1e3,
@@ -396,10 +458,11 @@ std::string AgentRunner::summary() const {
   // One machine-readable line for scripts (tests/benchmarks/agent_cpu_benchmark.sh).
   add("agent_result frames_sent=%" PRIu64 " frames_bad=%" PRIu64
       " fps=%.3f cpu_ms_per_frame=%.3f cpu_percent=%.2f color_bytes_per_frame=%.0f "
-      "depth_bytes_per_frame=%.0f mb_per_s=%.3f\n",
+      "depth_bytes_per_frame=%.0f mb_per_s=%.3f frames_acked=%" PRIu64 " frames_unacked=%" PRIu64
+      "\n",
       s.frames_sent, s.frames_bad, s.fps(), s.cpu_ms_per_frame(), s.cpu_percent_of_core(),
       static_cast<double>(s.color_bytes) / n, static_cast<double>(s.depth_bytes) / n,
-      s.megabytes_per_s());
+      s.megabytes_per_s(), s.frames_acked, s.frames_unacked());
   return out;
 }
 

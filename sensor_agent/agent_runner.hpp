@@ -32,13 +32,20 @@ struct AgentStats {
   uint64_t depth_bytes = 0;
   std::optional<uint64_t> last_seq;
   uint64_t stale_acks = 0;  // acks for frames this run never sent (an older run's)
-  double wall_s = 0.0;      // from the first read to the end of the flush
-  double cpu_s = 0.0;       // process CPU over the same span
-  double cpu_user_s = 0.0;  // the same split by getrusage
+  // Frames a consumer acknowledged on rgbd/frame_ack (slam_server acks each
+  // frame it took, accepted or refused); the rest never reached one.
+  uint64_t frames_acked = 0;
+  uint64_t consumer_silences = 0;  // times the acks stopped while frames went out
+  double wall_s = 0.0;             // from the first read to the end of the flush
+  double cpu_s = 0.0;              // process CPU over the same span
+  double cpu_user_s = 0.0;         // the same split by getrusage
   double cpu_system_s = 0.0;
   double startup_cpu_s = 0.0;  // process CPU before streaming (opening the source, DDS)
   std::string stop_reason;     // "end of the source", "max_frames reached", "stopped by signal"
 
+  uint64_t frames_unacked() const {
+    return frames_sent > frames_acked ? frames_sent - frames_acked : 0;
+  }
   double fps() const { return wall_s > 0 ? frames_sent / wall_s : 0.0; }
   double cpu_ms_per_frame() const { return frames_sent ? 1e3 * cpu_s / frames_sent : 0.0; }
   // Share of one core the agent used at the frame rate it achieved.
@@ -90,6 +97,13 @@ class AgentRunner {
   Status finish(bool stopped);
   Status wait_for_window(uint64_t seq);
   void take_ack(const FrameAckInfo& ack, uint64_t sent);
+  // Takes every ack already received, without waiting: the link's queue of
+  // acks is unbounded, so every pace must drain it.
+  void drain_acks();
+  // One past the last sequence sent: acks at or beyond it are an older run's.
+  uint64_t sent_bound() const { return stats_.last_seq ? *stats_.last_seq + 1 : 0; }
+  // "no acknowledgement for 2.0 s (last: frame 9)" when a consumer went silent.
+  std::string consumer_silence_text() const;
   // Sleeps until `deadline` in short slices; false when stop was requested.
   bool sleep_until(Clock::time_point deadline);
   // Status and progress when due.
@@ -121,6 +135,9 @@ class AgentRunner {
   uint64_t progress_frames_mark_ = 0;
   uint64_t progress_bytes_mark_ = 0;
   bool warned_lag_ = false;
+  bool consumer_silent_ = false;
+  Clock::time_point last_ack_at_;
+  std::optional<size_t> subscribers_seen_;
 };
 
 }  // namespace rgbd::agent

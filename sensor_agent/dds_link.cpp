@@ -112,7 +112,10 @@ class DdsLink : public FrameLink {
 Result<std::unique_ptr<FrameLink>> create_dds_link(const DdsLinkOptions& options) {
   using R = Result<std::unique_ptr<FrameLink>>;
   auto link = std::make_unique<DdsLink>();
-  auto participant = dds::Participant::create(options.xml, options.profile, options.domain);
+  dds::ParticipantOptions participant_options;
+  participant_options.test_loss_percent = options.test_loss_percent;
+  auto participant =
+      dds::Participant::create(options.xml, options.profile, options.domain, participant_options);
   if (!participant)
     return R::failure("DDS participant (profile '" + options.profile + "' of '" + options.xml +
                       "', domain " + std::to_string(options.domain) + "): " + participant.error());
@@ -140,7 +143,7 @@ Result<std::unique_ptr<FrameLink>> create_dds_link(const DdsLinkOptions& options
   link->description_ = "DDS domain " + std::to_string(options.domain) + ", profile '" +
                        options.profile + "' (" + options.xml + "), " + dds::kTopicFrames + " " +
                        (options.replay ? "replay (reliable)" : "live (best effort)") +
-                       (options.acks ? ", paced by " + std::string(dds::kTopicFrameAck) : "");
+                       (options.acks ? ", acks on " + std::string(dds::kTopicFrameAck) : "");
   return std::unique_ptr<FrameLink>(std::move(link));
 }
 

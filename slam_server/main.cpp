@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/allocator_tuning.hpp"
+#include "common/file_io.hpp"
 #include "common/logging.hpp"
 #include "common/sources/prefetching_source.hpp"
 #include "common/sources/synthetic_source.hpp"
@@ -172,6 +173,11 @@ int run_dds(const Options& options, const rgbd::slam::SlamConfig& config) {
                static_cast<unsigned long long>(c.graphs_published),
                c.end_of_stream ? "received" : "not received",
                static_cast<unsigned long long>(c.expected_frames));
+  // The last record published on slam/status, for scripts.
+  std::fprintf(stderr, "DDS slam/status: frames_in=%llu frames_out=%llu dropped=%llu\n",
+               static_cast<unsigned long long>(status.frames_in),
+               static_cast<unsigned long long>(status.frames_out),
+               static_cast<unsigned long long>(status.dropped));
   std::fprintf(stderr, "DDS streams: %llu agent stream(s), %llu lost without an end of stream\n",
                static_cast<unsigned long long>(
                    status.events.count("streams") ? status.events.at("streams") : 0),
@@ -247,8 +253,17 @@ int main(int argc, char** argv) {
   app.add_option("--status-period", options.node.status_period_s, "seconds between status samples")
       ->needs(dds)
       ->capture_default_str();
+  double test_loss = 0.0;
+  auto* o_test_loss =
+      app.add_option("--dds-test-loss", test_loss,
+                     "FOR TESTS ONLY: drop this percentage (0..100) of the DDS datagrams of user "
+                     "data, acks and heartbeats (Fast DDS's lossy test UDP transport replaces the "
+                     "profile's transports, no SHM)")
+          ->check(CLI::Range(0.0, 100.0))
+          ->needs(dds);
   CLI11_PARSE(app, argc, argv);
   options.node.live_frames = options.frames_qos == "live";
+  if (o_test_loss->count() > 0) options.node.dds_test_loss_percent = test_loss;
   if (options.dds && (!options.dataset.empty() || options.max_frames)) {
     std::fprintf(stderr,
                  "slam_server: --dds takes frames from DDS: no --dataset or --max-frames\n");

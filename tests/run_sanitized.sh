@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # Builds the project with sanitizers (cmake/Sanitizers.cmake) and runs the tests.
 #
-#   tests/run_sanitized.sh [address|thread] [--build DIR] [--jobs N] [--no-build] [-- CTEST_ARGS...]
+#   tests/run_sanitized.sh [address|thread] [--ci] [--build DIR] [--jobs N] [--no-build] [-- CTEST_ARGS...]
 #
 # address (default): GCC, RGBD_SANITIZE=address,undefined into build-asan/,
 #   then the whole ctest suite. Leak checking is on (LSan); UBSan aborts on
 #   the first report, so undefined behaviour fails the test.
+# address --ci: the CI step (deploy/run_tests.sh): only the unit tests of
+#   the code that takes bytes from outside and of the map core (CI_TARGETS
+#   below), so that it fits the CI's time budget; the full suite stays a
+#   manual run.
 # thread: GCC, RGBD_SANITIZE=thread into build-tsan/, then the tests whose
 #   code runs on several threads (see THREAD_SUITES below). Fast DDS, OpenCV,
 #   Ceres and OctoMap come from Debian uninstrumented; tests/tsan.supp
@@ -21,6 +25,7 @@ mode=address
 build_dir=""
 jobs=2
 do_build=1
+ci=0
 ctest_extra=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -29,6 +34,7 @@ while [[ $# -gt 0 ]]; do
     --build) build_dir=$2; shift ;;
     --jobs) jobs=$2; shift ;;
     --no-build) do_build=0 ;;
+    --ci) ci=1 ;;
     --) shift; ctest_extra=("$@"); break ;;
     -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "run_sanitized: unknown argument '$1'" >&2; exit 2 ;;
@@ -84,6 +90,12 @@ THREAD_TARGETS="map_core_test map_concurrency_test map_service_test voxel_delta_
   dds_test dds_echo agent_stream_test frame_intake_test slam_node_process_test wire_messages_test
   backend_tests slam_core_test agent_runner_test web_server_test viewer_model_test map_updates_test
   sensor_agent slam_server map_server"
+# The CI step's subset (address --ci): what the fuzz targets cover, with
+# its unit tests: decoders, messages, recording, TUM and config parsing, the
+# map core (its worker thread, files and resume state) and its request
+# handler.
+CI_TARGETS="codecs_test common_test wire_messages_test recording_test map_core_test map_service_test
+  voxel_delta_test voxel_mirror_test test_tum_folder"
 
 if [[ $do_build == 1 ]]; then
   mkdir -p "$build_dir"
@@ -96,7 +108,9 @@ if [[ $do_build == 1 ]]; then
   # thread: only what the threaded tests run (THREAD_TARGETS), not the whole project.
   # shellcheck disable=SC2206
   [[ $mode == thread ]] && targets=(--target $THREAD_TARGETS)
-  log "build (-j$jobs${targets:+, threaded tests only})"
+  # shellcheck disable=SC2206
+  [[ $ci == 1 ]] && targets=(--target $CI_TARGETS)
+  log "build (-j$jobs${targets:+, $( ((ci)) && echo "CI subset" || echo "threaded tests only")})"
   nice -n 19 cmake --build "$build_dir" -j "$jobs" "${targets[@]}" >"$build_dir/build.log" 2>&1 ||
     { tail -80 "$build_dir/build.log"; exit 1; }
   log "built in $(($(date +%s) - start)) s"
@@ -105,7 +119,12 @@ fi
 cd "$build_dir"
 start=$(date +%s)
 status=0
-if [[ $mode == address ]]; then
+if [[ $mode == address && $ci == 1 ]]; then
+  # Tests of executables outside the subset are not built: ctest lists them
+  # as <target>_NOT_BUILT.
+  log "ctest (CI subset: $(echo $CI_TARGETS))"
+  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -E '_NOT_BUILT$' "${ctest_extra[@]}" || status=$?
+elif [[ $mode == address ]]; then
   log "ctest (all tests)"
   nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 "${ctest_extra[@]}" || status=$?
 else

@@ -9,6 +9,7 @@
 #include <limits>
 #include <sstream>
 
+#include "common/file_io.hpp"
 #include "common/tum_io.hpp"
 
 namespace rgbd::eval {

@@ -106,6 +106,7 @@ struct PlannerClient::Impl {
     const uint64_t id = next_id++;
     request.client_id(options.client_id);
     request.request_id(id);
+    const rgbd_msg::MapQueryType request_type = request.type();
     std::future<rgbd_msg::MapReply> answer;
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -131,6 +132,13 @@ struct PlannerClient::Impl {
     rgbd_msg::MapReply reply = answer.get();
     std::lock_guard<std::mutex> lock(mutex);
     ++counters.replies;
+    // A server answering the wrong question would otherwise pass for an
+    // empty answer (an unset points list, a zero box).
+    if (reply.type() != request_type) {
+      ++counters.mismatched;
+      return R::failure("reply of type " + std::to_string(static_cast<int>(reply.type())) +
+                        " to a request of type " + std::to_string(static_cast<int>(request_type)));
+    }
     if (!reply.ok()) {
       ++counters.errors;
       return R::failure("map server refused the request: " + reply.error());

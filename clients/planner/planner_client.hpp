@@ -89,6 +89,7 @@ struct ClientCounters {
   uint64_t timeouts = 0;
   uint64_t errors = 0;         // replies with ok == false
   uint64_t stray_replies = 0;  // for this client, but nobody waits (late or unknown id)
+  uint64_t mismatched = 0;     // reply of another query type than its request id asked
 };
 
 class PlannerClient {

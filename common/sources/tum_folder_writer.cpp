@@ -6,6 +6,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/file_io.hpp"
+
 namespace rgbd {
 
 namespace fs = std::filesystem;

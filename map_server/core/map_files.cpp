@@ -1,10 +1,6 @@
 #include "map_server/core/map_files.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -36,39 +32,6 @@ Result<MapFormat> format_of_path(const std::string& path) {
   if (ends_with(path, ".bt")) return MapFormat::kBinary;
   if (ends_with(path, ".ot")) return MapFormat::kFull;
   return Result<MapFormat>::failure("'" + path + "': the map file must end in .bt or .ot");
-}
-
-Status write_file_atomically(const std::string& path, const std::string& bytes) {
-  static std::atomic<unsigned> counter{0};
-  const std::string tmp =
-      path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1));
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return Status::failure("cannot create '" + tmp + "': " + errno_text());
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string reason = errno_text();
-      ::close(fd);
-      std::remove(tmp.c_str());
-      return Status::failure("cannot write '" + tmp + "': " + reason);
-    }
-    written += static_cast<size_t>(n);
-  }
-  // Without the sync a crash after the rename could leave an empty file
-  // under the final name.
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string reason = errno_text();
-    std::remove(tmp.c_str());
-    return Status::failure("cannot flush '" + tmp + "': " + reason);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = errno_text();
-    std::remove(tmp.c_str());
-    return Status::failure("cannot rename '" + tmp + "' to '" + path + "': " + reason);
-  }
-  return Status::success();
 }
 
 void configure_tree(octomap::OcTree& tree, const MapConfig& config) {

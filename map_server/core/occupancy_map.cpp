@@ -17,6 +17,7 @@
 
 #include <octomap/OcTree.h>
 
+#include "common/file_io.hpp"
 #include "common/logging.hpp"
 #include "map_server/core/key_update.hpp"
 #include "map_server/core/map_files.hpp"
@@ -515,7 +516,7 @@ Status OccupancyMap::Impl::save(const std::string& path) const {
     return detail::serialize_tree(tree, *format);
   });
   if (!bytes) return Status::failure(bytes.error());
-  return detail::write_file_atomically(path, *bytes);
+  return write_file_atomically(path, *bytes);
 }
 
 // The worker calls this between jobs, when the published tree holds exactly
@@ -533,7 +534,7 @@ Status OccupancyMap::Impl::save_resume_state(const std::string& path) const {
     return detail::serialize_tree(t, MapFormat::kFull);
   });
   if (!tree) return Status::failure(tree.error());
-  return detail::write_file_atomically(
+  return write_file_atomically(
       path, detail::serialize_resume_state(*tree, base ? &base_ot : nullptr, integrated,
                                            version.map_version, version.graph_version));
 }

@@ -31,6 +31,18 @@ double rotation_deg(const Pose& T) {
   return Eigen::AngleAxisd(T.linear()).angle() * 180.0 / M_PI;
 }
 
+// Poses are derived from each other frame after frame (keyframe-relative,
+// re-anchored after every solve), and Isometry3d::inverse() assumes an exact
+// rotation, so rounding is never corrected and accumulates. On a replay
+// looping back to its first frame (a jump of the camera) it was seen to grow
+// until keyframe quaternions were off unit length by 0.4 % and poses turned
+// non-finite. Projecting each new pose back onto a rotation stops that.
+Pose orthonormalized(const Pose& T) {
+  Pose out = T;
+  out.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  return out;
+}
+
 }  // namespace
 
 Frontend::Frontend(FrontendConfig config, CameraIntrinsics camera)
@@ -117,7 +129,8 @@ void Frontend::apply_snapshot(const MapSnapshot& snapshot) {
   for (const auto& [id, T] : snapshot.T_world_kf) T_world_kf_[id] = T;
   // The previous frame hangs off the last keyframe: move it with it.
   auto it = T_world_kf_.find(last_keyframe_);
-  if (initialized_ && it != T_world_kf_.end()) T_world_previous_ = it->second * T_kf_previous_;
+  if (initialized_ && it != T_world_kf_.end())
+    T_world_previous_ = orthonormalized(it->second * T_kf_previous_);
   applied_version_ = snapshot.version;
 }
 
@@ -214,6 +227,7 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
     recover(frame, gray, result);
   }
 
+  result.T_world_cam = orthonormalized(result.T_world_cam);
   // Keyframe decision (covisibility with the last keyframe, motion, track count).
   const auto kf_it = T_world_kf_.find(last_keyframe_);
   const Pose T_kf_cam = kf_it->second.inverse() * result.T_world_cam;

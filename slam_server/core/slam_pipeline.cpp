@@ -26,6 +26,9 @@ FrameResult SlamPipeline::process(const RgbdFrame& frame) {
       ++counters_.rejected_keyframes;
       get_logger("slam.pipeline")
           ->warn("keyframe of frame {} refused: {}", frame.sequence, submitted.error());
+      // Not in the map: nobody downstream (the node publishes keyframes)
+      // may take it for one.
+      result.is_keyframe = false;
     }
   }
   ++counters_.frames;

@@ -1,5 +1,6 @@
 #include "slam_server/dds/slam_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 #include <optional>
@@ -113,7 +114,10 @@ Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& option
   n.options = options;
   n.config = config;
 
-  auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
+  dds::ParticipantOptions participant_options;
+  participant_options.test_loss_percent = options.dds_test_loss_percent;
+  auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain,
+                                              participant_options);
   if (!participant) return R::failure(participant.error());
   n.participant = std::move(participant.value());
   dds::Participant& p = *n.participant;
@@ -270,7 +274,10 @@ ProcessStatusRecord SlamNode::Impl::status_record() const {
   s.stamp_ns = unix_time_ns();
   s.frames_in = counters.received;
   s.frames_out = counters.poses_published;
-  s.dropped = intake.missing() + counters.dropped;
+  // A frame pushed out of the live queue or lost inside DDS never reaches
+  // the intake, so it is also a sequence gap: adding the two counted it
+  // twice. The larger one still counts what leaves no gap (the stream's tail).
+  s.dropped = std::max(intake.missing(), counters.dropped);
   s.rejected = intake.rejected();
   s.events["streams"] = intake.streams();
   s.events["agent_lost"] = agents_lost;

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "common/process_status.hpp"
@@ -31,6 +32,9 @@ struct SlamNodeOptions {
   double end_grace_s = 3.0;
   // Stop when no frame came for this long after the first one (0 = never).
   double idle_timeout_s = 0.0;
+  // Tests only: lossy UDP instead of the profile's transports
+  // (dds::ParticipantOptions::test_loss_percent).
+  std::optional<double> dds_test_loss_percent;
 };
 
 // Counters of a node run; also what goes on slam/status.

@@ -60,3 +60,41 @@ set_target_properties(viewer_load_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                                                        ${PROJECT_BINARY_DIR}/benchmarks)
 add_dependencies(viewer_load_benchmark map_server slam_server sensor_agent slam_viewer)
 rgbd_set_warnings(viewer_load_benchmark)
+
+# planner_worker: one planner process (a PlannerClient asking a mix of
+# queries and checking every answer), started by the load and soak benchmarks.
+add_executable(planner_worker planner_worker.cpp)
+target_link_libraries(planner_worker PRIVATE rgbd_planner_client CLI11::CLI11)
+target_include_directories(planner_worker PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(planner_worker PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                ${PROJECT_BINARY_DIR}/benchmarks)
+rgbd_set_warnings(planner_worker)
+
+# planner_load_benchmark: N planner_worker processes at full speed during a
+# looping mapping run, against the same run without planners.
+add_executable(planner_load_benchmark planner_load_benchmark.cpp)
+target_link_libraries(planner_load_benchmark PRIVATE rgbd_dds rgbd_wire rgbd_idl CLI11::CLI11
+                                                     Threads::Threads)
+target_include_directories(planner_load_benchmark PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(planner_load_benchmark
+  PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RGBD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+          RGBD_PLANNER_WORKER="$<TARGET_FILE:planner_worker>")
+set_target_properties(planner_load_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                        ${PROJECT_BINARY_DIR}/benchmarks)
+add_dependencies(planner_load_benchmark map_server slam_server sensor_agent planner_worker)
+rgbd_set_warnings(planner_load_benchmark)
+
+# soak_benchmark: the chain with a looping replay, viewer and planner for
+# --duration seconds; resident memory of every process each second.
+add_executable(soak_benchmark soak_benchmark.cpp)
+target_link_libraries(soak_benchmark PRIVATE rgbd_planner_client rgbd_dds rgbd_wire rgbd_idl
+                                             Boost::headers nlohmann_json::nlohmann_json
+                                             CLI11::CLI11 Threads::Threads)
+target_include_directories(soak_benchmark PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(soak_benchmark
+  PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RGBD_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+          RGBD_PLANNER_WORKER="$<TARGET_FILE:planner_worker>")
+set_target_properties(soak_benchmark PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                ${PROJECT_BINARY_DIR}/benchmarks)
+add_dependencies(soak_benchmark map_server slam_server sensor_agent slam_viewer planner_worker)
+rgbd_set_warnings(soak_benchmark)

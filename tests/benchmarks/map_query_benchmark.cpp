@@ -20,6 +20,7 @@
 #include <CLI/CLI.hpp>
 
 #include "clients/planner/planner_client.hpp"
+#include "tests/benchmarks/bench_util.hpp"
 #include "tests/process_util.hpp"
 
 namespace {
@@ -31,12 +32,7 @@ using Clock = std::chrono::steady_clock;
 const std::string kBin = RGBD_BIN_DIR;
 const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
-  return v[i];
-}
+using rgbd::bench::percentile;
 
 struct ClientRun {
   std::vector<double> ms;

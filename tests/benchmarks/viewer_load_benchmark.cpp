@@ -18,9 +18,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <regex>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -28,6 +25,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "tests/benchmarks/bench_util.hpp"
 #include "tests/process_util.hpp"
 #include "tests/web_client.hpp"
 #include "tests/webdriver.hpp"
@@ -41,33 +39,8 @@ using rgbd::test::ChildProcess;
 const std::string kBin = RGBD_BIN_DIR;
 const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-
-// CPU seconds (user + system) a running process has used so far.
-double cpu_seconds(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string line;
-  std::getline(in, line);
-  const size_t close = line.rfind(')');
-  if (close == std::string::npos) return 0.0;
-  std::istringstream rest(line.substr(close + 2));
-  std::string field;
-  double utime = 0, stime = 0;
-  for (int i = 3; i <= 15 && rest >> field; ++i) {
-    if (i == 14) utime = std::stod(field);
-    if (i == 15) stime = std::stod(field);
-  }
-  return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
-}
-
-double agent_value(const std::string& output, const std::string& key) {
-  std::smatch m;
-  if (std::regex_search(output, m, std::regex(key + "=([0-9.]+)"))) return std::stod(m[1]);
-  return -1.0;
-}
+using rgbd::bench::cpu_seconds;
+using rgbd::bench::median;
 
 struct RunResult {
   double fps = 0.0;
@@ -128,7 +101,7 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
       (dir / ("agent_" + tag + ".log")).string());
   const int agent_rc = agent.wait(300s);
   const int server_rc = server.wait(120s);
-  r.fps = agent_value(agent.output(), "fps");
+  r.fps = rgbd::bench::value_after(agent.output(), "fps");
   std::this_thread::sleep_for(1500ms);  // the last map update (0.5 s period) reaches the viewers
   double viewer_cpu = 0.0;
   r.min_viewer_poses = viewers > 0 ? UINT64_MAX : 0;

@@ -24,13 +24,14 @@ target_compile_definitions(pipeline_replay_test PRIVATE RGBD_SOURCE_DIR="${PROJE
 add_dependencies(pipeline_replay_test slam_server sensor_agent)
 
 # The agent and the server on two network namespaces joined by a veth pair,
-# on the LAN profile (UDP only). Needs root (skips otherwise); serial because
+# on the LAN profile (UDP only), also over a lossy link (--dds-test-loss:
+# reliable replay and live 30 Hz). Needs root (skips otherwise); serial because
 # discovery and the SLAM back-end's timing suffer when the cores are busy.
 # One label only: rgbd_add_test hands a label list to gtest_discover_tests
 # unquoted, so a second label would swallow RUN_SERIAL.
 rgbd_add_test(two_host_netns_test
   SOURCES two_host_netns_test.cpp
-  LIBS rgbd_common
+  LIBS rgbd_common rgbd_trajectory_eval
   LABELS netns
   SERIAL)
 target_compile_definitions(two_host_netns_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -94,3 +95,24 @@ rgbd_add_test(map_recovery_test
   SERIAL)
 target_compile_definitions(map_recovery_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(map_recovery_test slam_server sensor_agent map_server)
+
+# kill -9 of the SLAM server mid-stream, per pace (recorded on replay and on
+# live QoS, reliable): the agent neither hangs nor grows, counts what no
+# consumer acknowledged, and (live) goes on with a restarted server.
+rgbd_add_test(server_death_test
+  SOURCES server_death_test.cpp
+  LIBS rgbd_common
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(server_death_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(server_death_test slam_server sensor_agent)
+
+# SIGTERM to each process in turn mid-run: exit 0, counters, complete
+# trajectory and map files, no temporary files left.
+rgbd_add_test(sigterm_shutdown_test
+  SOURCES sigterm_shutdown_test.cpp
+  LIBS rgbd_common octomap octomath
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(sigterm_shutdown_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(sigterm_shutdown_test slam_server sensor_agent map_server slam_viewer)

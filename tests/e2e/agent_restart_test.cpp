@@ -19,6 +19,7 @@
 
 #include "clients/eval/trajectory_eval.hpp"
 #include "common/tum_io.hpp"
+#include "tests/e2e/e2e_test.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
 
@@ -29,22 +30,13 @@ using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-const std::string kBin = RGBD_BIN_DIR;
-const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
-const std::string kFr1 = "rgbd_dataset_freiburg1_xyz";
+using test::kBin;
+using test::kFr1;
+const std::string& kXml = test::kOneHostXml;
 constexpr int kRestartFrame = 100;
 
-class AgentRestart : public ::testing::Test {
+class AgentRestart : public test::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("agent_restart_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) std::fprintf(stderr, "shm clean\n");
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
   std::unique_ptr<test::ChildProcess> agent(const std::string& log,
                                             const std::vector<std::string>& extra) {
     std::vector<std::string> args = {kBin + "/sensor_agent",
@@ -57,7 +49,6 @@ class AgentRestart : public ::testing::Test {
     args.insert(args.end(), extra.begin(), extra.end());
     return std::make_unique<test::ChildProcess>(args, path(log));
   }
-  fs::path dir_;
   // Serial (CMake): no other test runs meanwhile.
   const std::string domain_ = "226";
 };

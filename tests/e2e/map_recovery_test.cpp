@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "clients/planner/planner_client.hpp"
+#include "tests/e2e/e2e_test.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
 
@@ -31,9 +32,9 @@ using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-const std::string kBin = RGBD_BIN_DIR;
-const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
-const std::string kFr1 = "rgbd_dataset_freiburg1_xyz";
+using test::kBin;
+using test::kFr1;
+const std::string& kXml = test::kOneHostXml;
 
 double ms_since(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
@@ -46,18 +47,13 @@ long long number_after(const std::string& text, const std::string& label) {
   return std::atoll(text.c_str() + at + label.size());
 }
 
-class MapRecovery : public ::testing::Test {
+class MapRecovery : public test::ScratchDirTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("map_recovery_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
+    ScratchDirTest::SetUp();
     std::ofstream(path("map.yaml"))
         << "autosave: {path: " << path("auto.ot") << ", period_s: 0.5}\n";
   }
-  void TearDown() override {
-    if (!HasFailure() && !std::getenv("RGBD_KEEP_TEST_FILES")) fs::remove_all(dir_);
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
   std::unique_ptr<test::ChildProcess> map_server(const std::string& log,
                                                  const std::vector<std::string>& extra) const {
     std::vector<std::string> args = {
@@ -74,7 +70,6 @@ class MapRecovery : public ::testing::Test {
     EXPECT_TRUE(c.ok()) << c.error();
     return c.ok() ? std::move(c.value()) : nullptr;
   }
-  fs::path dir_;
   // Serial (CMake): no other test runs meanwhile.
   const std::string domain_ = "227";
 };
@@ -171,7 +166,8 @@ TEST_F(MapRecovery, KilledMapServerResumesFromItsAutosaveAndIntegratesNoKeyframe
 
   std::printf(
       "[ figures ] map_server killed with %llu keyframes in the map; restarted with --resume: "
-      "a new planner matched after %.0f ms, the running planner's first answer after %.0f ms (%llu keyframes in the map by then), every resumed keyframe's "
+      "a new planner matched after %.0f ms, the running planner's first answer after %.0f ms (%llu "
+      "keyframes in the map by then), every resumed keyframe's "
       "cloud back after %.0f ms; at the end %lld keyframes: %lld resumed, %lld integrated after "
       "the restart (settled %.0f ms after the restart, the stream included)\n",
       static_cast<unsigned long long>(before), fresh_ms, answered_ms,

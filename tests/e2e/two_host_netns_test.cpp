@@ -19,14 +19,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -34,6 +37,7 @@
 #include <thread>
 #include <vector>
 
+#include "clients/eval/trajectory_eval.hpp"
 #include "common/tum_io.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
@@ -393,6 +397,287 @@ TEST(TwoHostNetns, AgentAndServerOnTwoNamespacesLoseNoFrameOverUdp) {
   EXPECT_GE(veth_rx, payload) << "the server's veth received " << veth_rx << " bytes, frames were "
                               << payload;
   std::printf("server veth received %.1f MB for %.1f MB of frames\n", veth_rx / 1e6, payload / 1e6);
+}
+
+// ---------------------------------------------------------------------------
+// The same two hosts over a lossy link. The kernel has no netem qdisc, so
+// both processes drop datagrams in user space (--dds-test-loss: Fast DDS's
+// test UDP transport, no SHM; discovery and liveliness pass). The agent's
+// "test loss" line counts what was dropped, DATA_FRAG (frame fragments)
+// separately, so each test checks that the loss hit the frames themselves.
+
+struct LossCounts {
+  uint64_t dropped = 0;
+  uint64_t datagrams = 0;
+  uint64_t frag_dropped = 0;
+  uint64_t frag_datagrams = 0;
+};
+
+std::optional<LossCounts> loss_counts(const std::string& log) {
+  std::smatch m;
+  if (!std::regex_search(log, m,
+                         std::regex(R"(test loss: dropped (\d+) of (\d+) user datagrams sent )"
+                                    R"(\((\d+) of (\d+) with DATA_FRAG\))")))
+    return std::nullopt;
+  return LossCounts{std::stoull(m[1]), std::stoull(m[2]), std::stoull(m[3]), std::stoull(m[4])};
+}
+
+struct ServerCounts {
+  uint64_t received = 0;
+  uint64_t rejected = 0;
+  uint64_t missing = 0;
+  uint64_t poses = 0;
+  bool end_of_stream = false;
+  uint64_t announced = 0;
+  // The last slam/status record.
+  uint64_t status_in = 0;
+  uint64_t status_out = 0;
+  uint64_t status_dropped = 0;
+};
+
+std::optional<ServerCounts> server_counts(const std::string& log) {
+  std::smatch m;
+  ServerCounts c;
+  if (!std::regex_search(
+          log, m,
+          std::regex(R"(DDS: (\d+) frames received, (\d+) rejected[^,]*, (\d+) missing \(sequence )"
+                     R"(gaps\), \d+ dropped; published (\d+) poses.* end of stream )"
+                     R"((received|not received) \((\d+) frames announced\))")))
+    return std::nullopt;
+  c.received = std::stoull(m[1]);
+  c.rejected = std::stoull(m[2]);
+  c.missing = std::stoull(m[3]);
+  c.poses = std::stoull(m[4]);
+  c.end_of_stream = m[5] == "received";
+  c.announced = std::stoull(m[6]);
+  if (!std::regex_search(
+          log, m, std::regex(R"(DDS slam/status: frames_in=(\d+) frames_out=(\d+) dropped=(\d+))")))
+    return std::nullopt;
+  c.status_in = std::stoull(m[1]);
+  c.status_out = std::stoull(m[2]);
+  c.status_dropped = std::stoull(m[3]);
+  return c;
+}
+
+class LossyLink : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(test::data_path(kFr1))) GTEST_SKIP() << "no " << kFr1 << " data";
+    if (::geteuid() != 0) GTEST_SKIP() << "needs root to create network namespaces (ip netns add)";
+    ip_ = find_ip();
+    if (ip_.empty()) GTEST_SKIP() << "the 'ip' tool (iproute2) is not installed";
+    if (run(ip_ + " netns list").code != 0) GTEST_SKIP() << "'ip netns' is not available";
+    remove_stale_namespaces(ip_);
+    hosts_ = std::make_unique<NamespacePair>(ip_);
+    if (const std::string error = hosts_->create(); !error.empty())
+      GTEST_SKIP() << "cannot set up the two network namespaces: " << error;
+    dir_ = fs::temp_directory_path() / ("rgbd_two_host_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    domain_ = std::to_string(::getpid() % 200 + 1);
+  }
+  void TearDown() override {
+    hosts_.reset();
+    std::error_code ec;
+    if (!HasFailure()) fs::remove_all(dir_, ec);
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // slam_server in host a, sensor_agent in host b, both dropping `loss` %
+  // of their user datagrams; `server_args` and `agent_args` are appended.
+  struct Run {
+    int server_code = -1;
+    int agent_code = -1;
+    std::string server_log;
+    std::string agent_log;
+    double seconds = 0.0;
+  };
+  Run run_pair(const std::string& loss, const std::vector<std::string>& server_args,
+               const std::vector<std::string>& agent_args) {
+    const auto started = std::chrono::steady_clock::now();
+    std::vector<std::string> server_cmd = {ip_,
+                                           "netns",
+                                           "exec",
+                                           hosts_->a().name,
+                                           RGBD_BIN_DIR "/slam_server",
+                                           "--dds",
+                                           "--domain",
+                                           domain_,
+                                           "--dds-xml",
+                                           kLanXml,
+                                           "--dds-profile",
+                                           kLanProfile,
+                                           "--dds-test-loss",
+                                           loss,
+                                           "--trajectory",
+                                           path("dds.txt")};
+    server_cmd.insert(server_cmd.end(), server_args.begin(), server_args.end());
+    std::vector<std::string> agent_cmd = {ip_,
+                                          "netns",
+                                          "exec",
+                                          hosts_->b().name,
+                                          RGBD_BIN_DIR "/sensor_agent",
+                                          "--source",
+                                          "tum:" + test::data_path(kFr1),
+                                          "--domain",
+                                          domain_,
+                                          "--dds-xml",
+                                          kLanXml,
+                                          "--dds-profile",
+                                          kLanProfile,
+                                          "--dds-test-loss",
+                                          loss};
+    agent_cmd.insert(agent_cmd.end(), agent_args.begin(), agent_args.end());
+    test::ChildProcess server(server_cmd, path("server.log"));
+    // A live agent does not wait for a subscriber: start it once the
+    // server's reader exists, so that only discovery costs frames.
+    const auto ready_by = std::chrono::steady_clock::now() + 20s;
+    while (server.output().find("waiting for frames") == std::string::npos &&
+           std::chrono::steady_clock::now() < ready_by && server.running())
+      std::this_thread::sleep_for(50ms);
+    test::ChildProcess agent(agent_cmd, path("agent.log"));
+    Run r;
+    r.agent_code = agent.wait(40s);
+    if (r.agent_code != 0) server.signal(SIGTERM);
+    r.server_code = server.wait(20s);
+    r.server_log = server.output();
+    r.agent_log = agent.output();
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    return r;
+  }
+
+  std::string ip_;
+  std::unique_ptr<NamespacePair> hosts_;
+  fs::path dir_;
+  std::string domain_;
+};
+
+// Reliable replay (reliable pace, replay QoS) with 20 % of the datagrams
+// lost both ways: repair must bring every frame, and the trajectory must be
+// the offline run's within 1 mm of ATE.
+TEST_F(LossyLink, ReliableReplayAt20PercentLossLosesNoFrameAndMatchesTheOfflineRun) {
+  constexpr uint64_t kReplayFrames = 60;
+  const std::string folder = test::data_path(kFr1);
+  test::ChildProcess offline({RGBD_BIN_DIR "/slam_server", "--dataset", folder, "--max-frames",
+                              std::to_string(kReplayFrames), "--trajectory", path("offline.txt")},
+                             path("offline.log"));
+  ASSERT_EQ(offline.wait(120s), 0) << offline.output();
+
+  const Run r = run_pair("20", {"--frames-qos", "replay"},
+                         {"--pace", "reliable", "--max-frames", std::to_string(kReplayFrames),
+                          "--match-timeout", "20"});
+  std::printf("reliable replay at 20 %% loss: %.1f s\n", r.seconds);
+  RecordProperty("seconds", std::to_string(r.seconds));
+  const std::string logs = "\n--- server ---\n" + r.server_log + "\n--- agent ---\n" + r.agent_log;
+  ASSERT_EQ(r.agent_code, 0) << logs;
+  ASSERT_EQ(r.server_code, 0) << logs;
+
+  // The loss was real and hit the frame fragments.
+  const auto agent_loss = loss_counts(r.agent_log);
+  const auto server_loss = loss_counts(r.server_log);
+  ASSERT_TRUE(agent_loss && server_loss) << logs;
+  std::printf(
+      "agent dropped %llu of %llu datagrams (%llu of %llu DATA_FRAG), server %llu of %llu\n",
+      static_cast<unsigned long long>(agent_loss->dropped),
+      static_cast<unsigned long long>(agent_loss->datagrams),
+      static_cast<unsigned long long>(agent_loss->frag_dropped),
+      static_cast<unsigned long long>(agent_loss->frag_datagrams),
+      static_cast<unsigned long long>(server_loss->dropped),
+      static_cast<unsigned long long>(server_loss->datagrams));
+  // Each frame is several fragments; 60 frames give hundreds of them.
+  EXPECT_GE(agent_loss->frag_datagrams, 3 * kReplayFrames);
+  EXPECT_GE(agent_loss->frag_dropped, agent_loss->frag_datagrams / 10);
+  EXPECT_LE(agent_loss->frag_dropped, agent_loss->frag_datagrams * 3 / 10);
+  EXPECT_GT(server_loss->dropped, 0u);  // acks and acknacks were lost too
+
+  // Every frame arrived anyway, none missing, and the end of stream.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.agent_log, m,
+                                std::regex(R"(agent_result frames_sent=(\d+) frames_bad=(\d+))")))
+      << logs;
+  EXPECT_EQ(std::stoull(m[1]), kReplayFrames);
+  const auto c = server_counts(r.server_log);
+  ASSERT_TRUE(c) << logs;
+  EXPECT_EQ(c->received, kReplayFrames);
+  EXPECT_EQ(c->rejected, 0u);
+  EXPECT_EQ(c->missing, 0u);
+  EXPECT_EQ(c->status_dropped, 0u);
+  EXPECT_TRUE(c->end_of_stream);
+  EXPECT_EQ(c->announced, kReplayFrames);
+
+  auto groundtruth = read_trajectory(folder + "/groundtruth.txt");
+  auto dds = read_trajectory(path("dds.txt"));
+  auto off = read_trajectory(path("offline.txt"));
+  ASSERT_TRUE(groundtruth.ok() && dds.ok() && off.ok());
+  ASSERT_EQ(dds->size(), kReplayFrames);
+  ASSERT_EQ(off->size(), kReplayFrames);
+  for (size_t i = 0; i < dds->size(); ++i) ASSERT_EQ((*dds)[i].stamp_ns, (*off)[i].stamp_ns);
+  auto ate_dds = eval::evaluate_ate(*groundtruth, *dds);
+  auto ate_off = eval::evaluate_ate(*groundtruth, *off);
+  ASSERT_TRUE(ate_dds.ok() && ate_off.ok());
+  std::printf("ATE over the lossy link %.2f mm, offline %.2f mm\n", ate_dds->stats.rmse * 1e3,
+              ate_off->stats.rmse * 1e3);
+  EXPECT_LE(std::abs(ate_dds->stats.rmse - ate_off->stats.rmse), 0.001);
+}
+
+// Live: the agent sends at the camera's 30 Hz on best-effort frames (pace
+// recorded, QoS live), 10 % of the datagrams lost both ways. Lost frames are
+// not repaired: the server must count them on slam/status, keep publishing
+// poses for the rest, and both processes must end by themselves (the server
+// on its idle timeout: a live agent does not wait for its end of stream to
+// be delivered). 5 s, not less: on a loaded machine the agent itself stalled
+// for 2 s, and the server stopped before the stream's end.
+TEST_F(LossyLink, LiveAt30HzWith10PercentLossCountsDropsAndKeepsPosesFlowing) {
+  constexpr uint64_t kLiveFrames = 90;  // 3 s at 30 Hz
+  const Run r = run_pair(
+      "10", {"--frames-qos", "live", "--idle-timeout", "5"},
+      {"--pace", "recorded", "--qos", "live", "--max-frames", std::to_string(kLiveFrames)});
+  std::printf("live at 10 %% loss: %.1f s\n", r.seconds);
+  RecordProperty("seconds", std::to_string(r.seconds));
+  const std::string logs = "\n--- server ---\n" + r.server_log + "\n--- agent ---\n" + r.agent_log;
+  ASSERT_EQ(r.agent_code, 0) << logs;
+  ASSERT_EQ(r.server_code, 0) << logs;
+
+  const auto agent_loss = loss_counts(r.agent_log);
+  ASSERT_TRUE(agent_loss) << logs;
+  EXPECT_GT(agent_loss->frag_dropped, 0u) << logs;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.agent_log, m,
+                                std::regex(R"(agent_result frames_sent=(\d+) frames_bad=(\d+))")))
+      << logs;
+  const uint64_t sent = std::stoull(m[1]);
+  EXPECT_EQ(sent, kLiveFrames);
+
+  const auto c = server_counts(r.server_log);
+  ASSERT_TRUE(c) << logs;
+  std::printf(
+      "live: sent %llu, received %llu, slam/status dropped %llu, agent dropped %llu of %llu "
+      "DATA_FRAG\n",
+      static_cast<unsigned long long>(sent), static_cast<unsigned long long>(c->received),
+      static_cast<unsigned long long>(c->status_dropped),
+      static_cast<unsigned long long>(agent_loss->frag_dropped),
+      static_cast<unsigned long long>(agent_loss->frag_datagrams));
+  // Drops are counted, and no more than were sent and not received.
+  EXPECT_GT(c->status_dropped, 0u) << logs;
+  EXPECT_GE(c->status_dropped, c->missing);
+  EXPECT_LE(c->received + c->status_dropped, sent) << logs;
+  EXPECT_EQ(c->status_in, c->received);
+  EXPECT_EQ(c->rejected, 0u);
+  // A pose for every frame that came, spread over the run.
+  EXPECT_EQ(c->poses, c->received);
+  EXPECT_EQ(c->status_out, c->poses);
+  EXPECT_GE(c->received, sent / 4) << logs;
+  auto dds = read_trajectory(path("dds.txt"));
+  ASSERT_TRUE(dds.ok()) << dds.error();
+  ASSERT_EQ(dds->size(), c->received);
+  int64_t widest_gap_ns = 0;
+  for (size_t i = 1; i < dds->size(); ++i)
+    widest_gap_ns = std::max(widest_gap_ns, (*dds)[i].stamp_ns - (*dds)[i - 1].stamp_ns);
+  const double span_s = ((*dds).back().stamp_ns - (*dds).front().stamp_ns) * 1e-9;
+  std::printf("poses over %.2f s of the stream's %.2f s, widest gap %.2f s\n", span_s,
+              kLiveFrames / 30.0, widest_gap_ns * 1e-9);
+  EXPECT_GE(span_s, 0.5 * kLiveFrames / 30.0);
+  EXPECT_LE(widest_gap_ns * 1e-9, 1.0);
 }
 
 }  // namespace

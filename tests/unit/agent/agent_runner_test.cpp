@@ -256,6 +256,48 @@ TEST(AgentRunner, IgnoresAcksForFramesNotSentYet) {
   EXPECT_EQ(link.frames.size(), 6u);
 }
 
+// A consumer at the camera's rate that acknowledges each frame at once, is
+// gone for frames [dies_at, returns_at) (killed, restarted), then acks again.
+class DyingConsumerLink : public FakeLink {
+ public:
+  uint64_t dies_at = 0;
+  uint64_t returns_at = 0;
+  std::optional<FrameAckInfo> next_ack(std::chrono::milliseconds) override {
+    while (acked < frames.size()) {
+      const uint64_t seq = frames[acked++].sequence;
+      if (seq >= dies_at && seq < returns_at) continue;
+      FrameAckInfo a;
+      a.seq = seq;
+      a.frames_consumed = acked;
+      return a;
+    }
+    return std::nullopt;
+  }
+};
+
+TEST(AgentRunner, RecordedPaceGoesOnWithoutTheConsumerAndCountsWhatItNeverAcknowledged) {
+  // 20 ms a frame: the consumer is silent for 2.3 s, beyond the 2 s after
+  // which the agent reports it gone.
+  auto producer = producer_for(good_steps(150, 20'000'000));
+  DyingConsumerLink link;
+  link.dies_at = 20;
+  link.returns_at = 135;
+  AgentRunner runner(fast_options(Pace::kRecorded), *producer, link, nullptr, nullptr);
+  const auto start = Clock::now();
+  ASSERT_TRUE(runner.run().ok());
+  // Camera rate held: no wait for the absent consumer (150 frames, 3 s).
+  EXPECT_LT(Clock::now() - start, 4500ms);
+  const AgentStats& s = runner.stats();
+  EXPECT_EQ(s.frames_sent, 150u);
+  EXPECT_EQ(s.frames_acked, 20u + 15u);
+  EXPECT_EQ(s.frames_unacked(), 115u);
+  EXPECT_EQ(s.consumer_silences, 1u);
+  EXPECT_NE(runner.summary().find("acknowledged by a consumer: 35 of 150 sent, unacknowledged 115"),
+            std::string::npos)
+      << runner.summary();
+  EXPECT_NE(runner.summary().find("frames_unacked=115"), std::string::npos) << runner.summary();
+}
+
 TEST(AgentRunner, RecordedPaceFollowsTheStamps) {
   constexpr int64_t kPeriodNs = 50'000'000;
   auto producer = producer_for(good_steps(6, kPeriodNs));
@@ -322,7 +364,8 @@ TEST(AgentRunner, LiveQosDoesNotWaitForASubscriber) {
   AgentRunner runner(o, *producer, link, nullptr, nullptr);
   ASSERT_TRUE(runner.run().ok());
   EXPECT_EQ(link.frames.size(), 4u);
-  EXPECT_EQ(link.flushes, 0);  // best effort: nothing to wait for
+  // Best effort: no frame to wait for, but the end of stream must get out.
+  EXPECT_EQ(link.flushes, 1);
 }
 
 TEST(AgentRunner, OptionsFollowTheConfigurationAndALiveDeviceSetsThePace) {

@@ -7,8 +7,8 @@ rgbd_set_warnings(dds_echo)
 
 # Serial: each test streams ~150 MB; two of them at once on two cores (with
 # the rest of the suite) starve the reliable writers into their timeouts.
-rgbd_add_test(dds_test SOURCES dds_test.cpp shm_cleanup_test.cpp LIBS rgbd_dds rgbd_idl
-              LABELS dds SERIAL)
+rgbd_add_test(dds_test SOURCES dds_test.cpp shm_cleanup_test.cpp test_loss_test.cpp
+              LIBS rgbd_dds rgbd_idl LABELS dds SERIAL)
 target_compile_definitions(dds_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                             RGBD_DDS_ECHO="$<TARGET_FILE:dds_echo>")
 add_dependencies(dds_test dds_echo)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Sets up the machine (missing packages only), checks formatting, builds with
 # warnings as errors, builds the agent-only configuration, runs every test,
-# then the unit tests of the parsers and the map core under ASan + UBSan.
+# then the unit tests of the parsers of outside bytes under ASan + UBSan.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -24,7 +24,7 @@ echo "run_tests: tests"
 ctest --test-dir "$root/build" --output-on-failure -j "$(nproc)" --timeout 600
 
 # The whole suite under the sanitizers is tests/run_sanitized.sh (address,
-# thread); here only the unit tests of what takes bytes from outside and of
-# the map core, which fits the CI's time.
-echo "run_tests: AddressSanitizer + UndefinedBehaviorSanitizer (parsers and map core)"
+# thread); here only the unit tests of what takes bytes from outside, which
+# fits the CI's time.
+echo "run_tests: AddressSanitizer + UndefinedBehaviorSanitizer (the parsers of outside bytes)"
 bash tests/run_sanitized.sh address --ci --build "$root/build-asan" --jobs "$(nproc)"

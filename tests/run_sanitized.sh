@@ -68,6 +68,12 @@ if [[ $mode == address ]]; then
 else
   # history_size: longer stacks of the earlier access in race reports.
   export TSAN_OPTIONS="suppressions=$root/tests/tsan.supp:halt_on_error=0:history_size=4:second_deadlock_stack=1:report_signal_unsafe=0"
+  # OpenCV's parallel_for_ hands work to its own thread pool, whose
+  # synchronisation lives in the uninstrumented libopencv_core: TSan then
+  # takes the loop body's writes and the caller's later reads for races. One
+  # OpenCV thread runs the bodies in the calling thread; our own threads are
+  # untouched.
+  export OPENCV_FOR_THREADS_NUM=1
 fi
 
 log() { echo "run_sanitized[$mode]: $*"; }
@@ -90,18 +96,20 @@ THREAD_TARGETS="map_core_test map_concurrency_test map_service_test voxel_delta_
   dds_test dds_echo agent_stream_test frame_intake_test slam_node_process_test wire_messages_test
   backend_tests slam_core_test agent_runner_test web_server_test viewer_model_test map_updates_test
   sensor_agent slam_server map_server"
-# The CI step's subset (address --ci): what the fuzz targets cover, with
-# its unit tests: decoders, messages, recording, TUM and config parsing, the
-# map core (its worker thread, files and resume state) and its request
-# handler.
-CI_TARGETS="codecs_test common_test wire_messages_test recording_test map_core_test map_service_test
-  voxel_delta_test voxel_mirror_test test_tum_folder"
+# The CI step's subset (address --ci): the unit tests of what takes bytes
+# from outside (decoders, DDS messages, recording files, TUM and config
+# parsing, map updates), built at -O1, which fits the CI's time (the map
+# core's tests doubled it: 637 s of build).
+CI_TARGETS="codecs_test common_test wire_messages_test recording_test voxel_mirror_test
+  test_tum_folder"
 
 if [[ $do_build == 1 ]]; then
   mkdir -p "$build_dir"
   start=$(date +%s)
   log "configure $build_dir"
-  nice -n 19 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DRGBD_SANITIZE="$sanitize" \
+  optimize=()
+  [[ $ci == 1 ]] && optimize=(-DCMAKE_CXX_FLAGS_RELEASE=-O1)
+  nice -n 19 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DRGBD_SANITIZE="$sanitize" "${optimize[@]}" \
     -DRGBD_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >"$build_dir/configure.log" 2>&1 ||
     { cat "$build_dir/configure.log"; exit 1; }
   targets=()
@@ -123,7 +131,9 @@ if [[ $mode == address && $ci == 1 ]]; then
   # Tests of executables outside the subset are not built: ctest lists them
   # as <target>_NOT_BUILT.
   log "ctest (CI subset: $(echo $CI_TARGETS))"
-  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -E '_NOT_BUILT$' "${ctest_extra[@]}" || status=$?
+  # Script tests (systemd units, security) need the whole build: the labels
+  # keep to the unit tests.
+  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -L '^(unit|wire|agent|map)$' -E '_NOT_BUILT$' "${ctest_extra[@]}" || status=$?
 elif [[ $mode == address ]]; then
   log "ctest (all tests)"
   nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 "${ctest_extra[@]}" || status=$?

@@ -14,11 +14,6 @@ class ParticipantImpl;
 class TestLoss;
 }  // namespace detail
 
-// One DDS domain participant, configured by a participant profile of an XML
-// file (deploy/dds/*.xml). Publishers and subscribers made from it keep its
-// internals alive, so destruction order among them does not matter; the
-// last owner deletes the DDS entities in order (endpoints, topics, the
-// participant).
 // FOR TESTS ONLY: lossy UDP in user space, because the kernels the tests run
 // on have no netem qdisc. The participant's transports are replaced by Fast
 // DDS's test_UDPv4Transport (the profile's UDP socket buffers, whitelist and
@@ -44,6 +39,11 @@ struct TestLossCounts {
 // Fails, saying why, unless 0 <= `percent` <= 100. Any thread.
 Status validate_test_loss_percent(double percent);
 
+// One DDS domain participant, configured by a participant profile of an XML
+// file (deploy/dds/*.xml). Publishers and subscribers made from it keep its
+// internals alive, so destruction order among them does not matter; the
+// last owner deletes the DDS entities in order (endpoints, topics, the
+// participant).
 class Participant {
  public:
   // Loads `xml_file` (once per process) and creates the participant of

@@ -123,7 +123,7 @@ struct OccupancyMap::Impl {
   void integrate(const PackedCloud& cloud, const Pose& pose, detail::KeyUpdate& out);
   void maybe_autosave(bool force);
   Status save(const std::string& path) const;
-  Status save_resume_state(const std::string& path) const;
+  Status write_autosave(uint64_t* saved_version) const;
 
   MapConfig config;
   double max_abs_translation = 0.0;
@@ -520,8 +520,12 @@ Status OccupancyMap::Impl::save(const std::string& path) const {
 }
 
 // The worker calls this between jobs, when the published tree holds exactly
-// the keyframes' integrated poses (and the restored ones still awaited).
-Status OccupancyMap::Impl::save_resume_state(const std::string& path) const {
+// the keyframes' integrated poses (and the restored ones still awaited). The
+// map file and the resume state come from one read of the tree (one
+// serialization when the map file is an .ot), so both hold the same version.
+Status OccupancyMap::Impl::write_autosave(uint64_t* saved_version) const {
+  auto format = detail::format_of_path(config.autosave.path);
+  if (!format) return Status::failure(format.error());
   std::vector<std::pair<int64_t, Pose>> integrated;
   integrated.reserve(keyframes.size() + awaiting.size());
   for (const auto& [id, entry] : keyframes) integrated.emplace_back(id, entry.integrated);
@@ -529,14 +533,24 @@ Status OccupancyMap::Impl::save_resume_state(const std::string& path) const {
   std::sort(integrated.begin(), integrated.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   MapVersion version;
-  auto tree = with_front([&](const octomap::OcTree& t, const MapVersion& v) {
+  Result<std::string> binary = std::string();
+  auto full = with_front([&](const octomap::OcTree& t, const MapVersion& v) {
     version = v;
+    if (*format == MapFormat::kBinary) binary = detail::serialize_tree(t, MapFormat::kBinary);
     return detail::serialize_tree(t, MapFormat::kFull);
   });
-  if (!tree) return Status::failure(tree.error());
-  return write_file_atomically(
-      path, detail::serialize_resume_state(*tree, base ? &base_ot : nullptr, integrated,
-                                           version.map_version, version.graph_version));
+  if (!full) return Status::failure(full.error());
+  if (!binary) return Status::failure(binary.error());
+  const std::string& map_bytes = *format == MapFormat::kBinary ? *binary : *full;
+  if (Status s = write_file_atomically(config.autosave.path, map_bytes); !s) return s;
+  if (Status s = write_file_atomically(
+          detail::resume_state_path(config.autosave.path),
+          detail::serialize_resume_state(*full, base ? &base_ot : nullptr, integrated,
+                                         version.map_version, version.graph_version));
+      !s)
+    return s;
+  *saved_version = version.map_version;
+  return Status::success();
 }
 
 void OccupancyMap::Impl::maybe_autosave(bool force) {
@@ -551,11 +565,11 @@ void OccupancyMap::Impl::maybe_autosave(bool force) {
     std::lock_guard<std::mutex> lock(stats_mutex);
     if (version == last_saved_version) return;
   }
-  Status s = save(config.autosave.path);
-  if (s) s = save_resume_state(detail::resume_state_path(config.autosave.path));
+  uint64_t saved_version = 0;
+  const Status s = write_autosave(&saved_version);
   std::lock_guard<std::mutex> lock(stats_mutex);
   if (s) {
-    last_saved_version = version;
+    last_saved_version = saved_version;
     ++counters.saves;
     counters.last_save_error.clear();
   } else {

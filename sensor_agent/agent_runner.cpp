@@ -169,7 +169,6 @@ Status AgentRunner::stream() {
   progress_mark_ = *start_;
   progress_cpu_mark_ = start_cpu_;
   last_ack_progress_ = *start_;
-  last_ack_at_ = *start_;
 
   for (;;) {
     if (stop_requested()) {
@@ -263,14 +262,14 @@ void AgentRunner::take_ack(const FrameAckInfo& ack, uint64_t sent) {
   }
   if (!last_acked_ || ack.seq > *last_acked_) {
     last_acked_ = ack.seq;
+    const Clock::time_point previous = last_ack_progress_;
     last_ack_progress_ = Clock::now();
     ++stats_.frames_acked;
     if (consumer_silent_) {
       consumer_silent_ = false;
       logger()->info("the consumer acknowledges frames again (frame {}) after {:.1f} s", ack.seq,
-                     seconds(last_ack_progress_ - last_ack_at_));
+                     seconds(last_ack_progress_ - previous));
     }
-    last_ack_at_ = last_ack_progress_;
   }
 }
 
@@ -283,7 +282,7 @@ std::string AgentRunner::consumer_silence_text() const {
   char text[128];
   std::snprintf(text, sizeof text,
                 " (no acknowledgement from the consumer for %.1f s; last: frame %" PRIu64 ")",
-                seconds(Clock::now() - last_ack_at_), last_acked_.value_or(0));
+                seconds(Clock::now() - last_ack_progress_), last_acked_.value_or(0));
   return text;
 }
 
@@ -391,13 +390,13 @@ void AgentRunner::tick() {
   // Only after a first ack: a consumer that never acks (a viewer, a
   // recorder) is not a dead one.
   if (!consumer_silent_ && stats_.frames_acked > 0 && stats_.last_seq && last_acked_ &&
-      *stats_.last_seq > *last_acked_ && now - last_ack_at_ > kConsumerSilence) {
+      *stats_.last_seq > *last_acked_ && now - last_ack_progress_ > kConsumerSilence) {
     consumer_silent_ = true;
     ++stats_.consumer_silences;
     logger()->warn(
         "no frame acknowledgement from the consumer for {:.1f} s (last: frame {}, {} sent since): "
         "it stopped or died; frames go on and are counted as unacknowledged",
-        seconds(now - last_ack_at_), *last_acked_, *stats_.last_seq - *last_acked_);
+        seconds(now - last_ack_progress_), *last_acked_, *stats_.last_seq - *last_acked_);
   }
   if (now >= next_status_) {
     if (Status s = link_.send_status(status_record()); !s)

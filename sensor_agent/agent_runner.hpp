@@ -119,8 +119,8 @@ class AgentRunner {
   StageTimings stages_;
 
   std::optional<uint64_t> last_acked_;
-  std::optional<uint64_t> first_seq_;  // of the first frame sent (reliable pace)
-  Clock::time_point last_ack_progress_;
+  std::optional<uint64_t> first_seq_;    // of the first frame sent (reliable pace)
+  Clock::time_point last_ack_progress_;  // when last_acked_ last advanced
   std::optional<Clock::time_point> start_;
   double start_cpu_ = 0.0;
   double start_user_s_ = 0.0;
@@ -136,7 +136,6 @@ class AgentRunner {
   uint64_t progress_bytes_mark_ = 0;
   bool warned_lag_ = false;
   bool consumer_silent_ = false;
-  Clock::time_point last_ack_at_;
   std::optional<size_t> subscribers_seen_;
 };
 

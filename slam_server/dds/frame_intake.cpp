@@ -20,6 +20,12 @@ void FrameIntake::note_seen(uint64_t seq) {
   last_seq_ = seq;
 }
 
+void FrameIntake::close_stream(uint64_t announced_last_seq) {
+  if (!last_seq_ || announced_last_seq <= *last_seq_) return;
+  missing_ += announced_last_seq - *last_seq_;
+  last_seq_ = announced_last_seq;
+}
+
 void FrameIntake::reject(uint64_t seq, const std::string& reason) {
   ++rejected_[reason];
   note_seen(seq);

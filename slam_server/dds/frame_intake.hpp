@@ -54,6 +54,10 @@ class FrameIntake {
   uint64_t accepted() const { return accepted_; }
   // Sequence numbers skipped by the sender or lost on the way.
   uint64_t missing() const { return missing_; }
+  // The sender announced its last sequence number and the wait for the rest
+  // is over: frames after the last one seen never came and count as missing
+  // (a gap at the end is otherwise invisible).
+  void close_stream(uint64_t announced_last_seq);
   uint64_t rejected_total() const;
   const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
   // Highest sequence number seen (accepted or refused after the order

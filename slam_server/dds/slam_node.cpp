@@ -353,6 +353,11 @@ Status SlamNode::run(const std::atomic<bool>& stop) {
   if (!stop) {
     while (auto msg = n.frames->take(0ms)) n.handle(std::move(*msg));
   }
+  // What the end of stream announced and never came is missing too.
+  if (n.eos && n.eos->stream_id() == n.intake.stream_id() && n.eos->frame_count() > 0) {
+    n.intake.close_stream(n.eos->last_seq());
+    n.counters.missing = n.intake.missing();
+  }
   n.counters.end_of_stream = n.eos.has_value();
   n.counters.expected_frames = n.eos ? n.eos->frame_count() : 0;
 

@@ -78,6 +78,20 @@ TEST(FrameIntake, CountsSequenceGapsButNotRefusedFramesAsMissing) {
   EXPECT_EQ(intake.missing(), 3u);  // 3, 4, 5 never came
 }
 
+TEST(FrameIntake, FramesAnnouncedByTheEndOfStreamThatNeverCameAreMissing) {
+  FrameIntake intake;
+  ASSERT_TRUE(intake.admit(encoded(0), nullptr).ok());
+  ASSERT_TRUE(intake.admit(encoded(1), nullptr).ok());
+  // The last two of frames 0..3 were lost: no later frame shows the gap.
+  intake.close_stream(3);
+  EXPECT_EQ(intake.missing(), 2u);
+  EXPECT_EQ(*intake.last_seq(), 3u);
+  // Closing again, or with a sequence already seen, counts nothing more.
+  intake.close_stream(3);
+  intake.close_stream(1);
+  EXPECT_EQ(intake.missing(), 2u);
+}
+
 codec::EncodedFrame in_stream(uint64_t seq, uint64_t stream_id) {
   codec::EncodedFrame e = encoded(seq);
   e.stream_id = stream_id;

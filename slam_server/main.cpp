@@ -96,12 +96,16 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
   std::fprintf(
       stderr,
       "frames %llu (bad, skipped: %llu): tracking %llu, vo-only %llu, map-only %llu, "
-      "lost %llu, vo failures %llu; keyframes %llu (refused %llu)\n",
+      "lost %llu, vo failures %llu, relocalized %llu; keyframes %llu (refused %llu, revisits "
+      "instead %llu)\n",
       static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(bad_frames),
       static_cast<unsigned long long>(c.tracking), static_cast<unsigned long long>(c.vo_only),
       static_cast<unsigned long long>(c.map_only), static_cast<unsigned long long>(c.lost),
-      static_cast<unsigned long long>(c.vo_failures), static_cast<unsigned long long>(c.keyframes),
-      static_cast<unsigned long long>(c.rejected_keyframes));
+      static_cast<unsigned long long>(c.vo_failures),
+      static_cast<unsigned long long>(c.relocalizations),
+      static_cast<unsigned long long>(c.keyframes),
+      static_cast<unsigned long long>(c.rejected_keyframes),
+      static_cast<unsigned long long>(c.revisits));
   std::fprintf(stderr,
                "throughput: %.1f frames/s (front-end loop %.2f s, with final solve %.2f s)\n",
                c.frames / front_s, front_s, total_s);

@@ -54,6 +54,18 @@ keyframes:
   max_new_features: 500
   pose_edge_below_measurements: 80
   min_new_feature_distance_m: 0.01
+  reuse_on_revisit: true       # a frame back where a keyframe is attaches to it (no new keyframe)
+  revisit_max_translation_m: 0.05
+  revisit_max_rotation_deg: 5
+  revisit_min_covisibility: 0.6  # of the revisited keyframe's features, after guided matching
+
+relocalization:                # lost: ORB descriptors against the whole map, RANSAC, no pose guess
+  enabled: true
+  max_hamming: 50
+  ratio: 0.8
+  hypotheses: 2000
+  min_inliers: 20
+  inlier_distance_m: 0.04
 
 backend:
   threaded: true               # solve in the back-end thread (false: inside the front-end call)

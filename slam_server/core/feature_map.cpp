@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/features2d.hpp>
+
 namespace rgbd::slam {
 
 FeatureId FeatureMap::add(KeyframeId anchor, const Eigen::Vector3d& p_world,
@@ -116,6 +118,44 @@ std::vector<GuidedMatch> FeatureMap::match_guided(const Pose& T_world_cam,
   std::vector<GuidedMatch> matches;
   for (const GuidedMatch& m : best_for_keypoint)
     if (m.feature != kNoFeature) matches.push_back(m);
+  return matches;
+}
+
+std::vector<GuidedMatch> FeatureMap::match_by_descriptor(const FrameKeypoints& keypoints,
+                                                         int max_hamming, double ratio) const {
+  std::vector<int> query_rows;
+  for (size_t i = 0; i < keypoints.has_depth.size(); ++i)
+    if (keypoints.has_depth[i]) query_rows.push_back(static_cast<int>(i));
+  if (query_rows.empty() || features_.size() < 2) return {};
+  cv::Mat query(static_cast<int>(query_rows.size()), keypoints.descriptors.cols,
+                keypoints.descriptors.type());
+  for (size_t r = 0; r < query_rows.size(); ++r)
+    keypoints.descriptors.row(query_rows[r]).copyTo(query.row(static_cast<int>(r)));
+  std::vector<FeatureId> ids;
+  ids.reserve(features_.size());
+  cv::Mat train(static_cast<int>(features_.size()), query.cols, query.type());
+  for (const auto& [id, feature] : features_) {
+    feature.descriptor.copyTo(train.row(static_cast<int>(ids.size())));
+    ids.push_back(id);
+  }
+  std::vector<std::vector<cv::DMatch>> knn;
+  cv::BFMatcher(cv::NORM_HAMMING).knnMatch(query, train, knn, 2);
+  std::unordered_map<FeatureId, GuidedMatch> best_for_feature;
+  for (const std::vector<cv::DMatch>& pair : knn) {
+    if (pair.size() < 2) continue;
+    const int d = static_cast<int>(pair[0].distance);
+    if (d > max_hamming || pair[0].distance > ratio * pair[1].distance) continue;
+    const FeatureId id = ids[pair[0].trainIdx];
+    auto [it, inserted] =
+        best_for_feature.try_emplace(id, GuidedMatch{id, query_rows[pair[0].queryIdx], d});
+    if (!inserted && d < it->second.distance) it->second = {id, query_rows[pair[0].queryIdx], d};
+  }
+  std::vector<GuidedMatch> matches;
+  matches.reserve(best_for_feature.size());
+  for (const auto& [id, m] : best_for_feature) matches.push_back(m);
+  // Deterministic order (the hash map's is not) for a seeded RANSAC.
+  std::sort(matches.begin(), matches.end(),
+            [](const GuidedMatch& a, const GuidedMatch& b) { return a.feature < b.feature; });
   return matches;
 }
 

@@ -69,6 +69,11 @@ class FeatureMap {
                                         const std::unordered_set<FeatureId>& skip,
                                         const GuidedMatchingConfig& config) const;
 
+  // Without a pose: every keypoint with depth against every feature by
+  // descriptor alone (nearest two, ratio test); one match per feature.
+  std::vector<GuidedMatch> match_by_descriptor(const FrameKeypoints& keypoints, int max_hamming,
+                                               double ratio) const;
+
  private:
   std::unordered_map<FeatureId, MapFeature> features_;
   FeatureId next_id_ = 0;

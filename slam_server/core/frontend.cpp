@@ -134,10 +134,15 @@ void Frontend::apply_snapshot(const MapSnapshot& snapshot) {
   applied_version_ = snapshot.version;
 }
 
-int Frontend::measured_from_last_keyframe() const {
+std::unordered_set<FeatureId> Frontend::tracked_features() const {
   std::unordered_set<FeatureId> tracked;
   for (const Track& t : tracks_)
     if (t.feature != kNoFeature) tracked.insert(t.feature);
+  return tracked;
+}
+
+int Frontend::measured_from_last_keyframe() const {
+  const std::unordered_set<FeatureId> tracked = tracked_features();
   int still = 0;
   for (FeatureId f : last_keyframe_features_) still += tracked.count(f) ? 1 : 0;
   return still;
@@ -163,7 +168,7 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
     result.status = TrackingStatus::kInitialized;
     result.T_world_cam = Pose::Identity();
     T_world_previous_ = Pose::Identity();
-    make_keyframe(frame, gray, result, update);
+    make_keyframe(frame, detect_keypoints(frame, gray), result, update);
     *made_keyframe = true;
     initialized_ = true;
     previous_pyramid_ = std::move(pyramid);
@@ -247,8 +252,21 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
   const Pose T_world_previous_old = T_world_previous_;
   if (need_keyframe) {
     ScopedTimer timer(timings_, "frontend.keyframe");
-    make_keyframe(frame, gray, result, update);
-    *made_keyframe = true;
+    // VO-only tracks give way to keypoints that can become map features.
+    std::vector<bool> vo_only(tracks_.size());
+    for (size_t i = 0; i < tracks_.size(); ++i) vo_only[i] = tracks_[i].feature == kNoFeature;
+    remove_tracks(vo_only);
+    // ORB over the whole image: descriptors for guided matching, candidates
+    // for new features and tracks.
+    KeyframeKeypoints keypoints = detect_keypoints(frame, gray);
+    match_untracked_features(keypoints, result);
+    result.T_world_cam = orthonormalized(result.T_world_cam);
+    if (const auto revisited = revisited_keyframe(result.T_world_cam)) {
+      revisit_keyframe(*revisited, keypoints, result);
+    } else {
+      make_keyframe(frame, keypoints, result, update);
+      *made_keyframe = true;
+    }
   } else {
     result.reference_keyframe = last_keyframe_;
     result.T_kf_cam = T_kf_cam;
@@ -256,7 +274,9 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
     T_world_previous_ = result.T_world_cam;
   }
   T_previous_motion_ = T_world_previous_old.inverse() * result.T_world_cam;
-  if (result.status == TrackingStatus::kLost) T_previous_motion_ = Pose::Identity();
+  // A lost frame, or a jump found by relocalization, says nothing about the motion.
+  if (result.status == TrackingStatus::kLost || result.relocalized)
+    T_previous_motion_ = Pose::Identity();
   previous_pyramid_ = std::move(pyramid);
   previous_stamp_ns_ = frame.stamp_ns;
   return result;
@@ -392,9 +412,7 @@ Frontend::KeyframeKeypoints Frontend::detect_keypoints(const RgbdFrame& frame,
 
 void Frontend::match_untracked_features(KeyframeKeypoints& k, FrameResult& result) {
   ScopedTimer timer(timings_, "frontend.guided");
-  std::unordered_set<FeatureId> tracked;
-  for (const Track& t : tracks_)
-    if (t.feature != kNoFeature) tracked.insert(t.feature);
+  const std::unordered_set<FeatureId> tracked = tracked_features();
   FrameKeypoints candidates = k.prepared;
   for (size_t i = 0; i < k.keypoints.size(); ++i)
     if (!k.free[i]) candidates.has_depth[i] = false;
@@ -475,13 +493,7 @@ int Frontend::add_new_features(KeyframeId id, const Pose& T_world_kf, const Keyf
   return static_cast<int>(accepted.size());
 }
 
-void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result) {
-  result.T_world_cam = T_world_previous_;
-  result.map_matches = 0;
-  KeyframeKeypoints keypoints = detect_keypoints(frame, gray);
-  match_untracked_features(keypoints, result);
-  // Fresh keypoints with depth give the next frame's VO something to track,
-  // map features or not.
+void Frontend::add_vo_tracks(const KeyframeKeypoints& keypoints) {
   for (size_t i = 0; i < keypoints.keypoints.size(); ++i) {
     if (static_cast<int>(tracks_.size()) >= config_.tracker.target_tracks) break;
     if (!keypoints.free[i] || !keypoints.prepared.has_depth[i]) continue;
@@ -489,6 +501,110 @@ void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult&
     tracks_.push_back({keypoints.keypoints[i].pt, p, true, kNoFeature,
                        information_at(keypoints.prepared.px_undistorted[i], p.z())});
   }
+}
+
+std::optional<KeyframeId> Frontend::revisited_keyframe(const Pose& T_world_cam) const {
+  const KeyframeConfig& kc = config_.keyframes;
+  if (!kc.reuse_on_revisit || static_cast<int>(tracks_.size()) < config_.tracker.min_tracks)
+    return std::nullopt;
+  const std::unordered_set<FeatureId> tracked = tracked_features();
+  KeyframeId best = 0;
+  double best_covisibility = -1.0;
+  int near = 0;
+  for (const auto& [id, T_world_kf] : T_world_kf_) {
+    const Pose T_kf_cam = T_world_kf.inverse() * T_world_cam;
+    if (T_kf_cam.translation().norm() > kc.revisit_max_translation_m ||
+        rotation_deg(T_kf_cam) > kc.revisit_max_rotation_deg)
+      continue;
+    const auto features = keyframe_features_.find(id);
+    if (features == keyframe_features_.end() || features->second.empty()) continue;
+    ++near;
+    int seen = 0;
+    for (FeatureId f : features->second) seen += tracked.count(f) ? 1 : 0;
+    const double covisibility = static_cast<double>(seen) / features->second.size();
+    if (covisibility > best_covisibility) {
+      best = id;
+      best_covisibility = covisibility;
+    }
+  }
+  if (near > 0 && best_covisibility < kc.revisit_min_covisibility) {
+    log_->debug("no revisit: {} keyframes near, best covisibility {:.2f} (keyframe {})", near,
+                best_covisibility, best);
+    return std::nullopt;
+  }
+  return near > 0 ? std::optional<KeyframeId>(best) : std::nullopt;
+}
+
+void Frontend::revisit_keyframe(KeyframeId id, const KeyframeKeypoints& keypoints,
+                                FrameResult& result) {
+  add_vo_tracks(keypoints);
+  log_->debug("frame {}: revisits keyframe {} ({} tracks)", result.sequence, id, tracks_.size());
+  result.revisit = true;
+  result.reference_keyframe = id;
+  result.T_kf_cam = orthonormalized(T_world_kf_.at(id).inverse() * result.T_world_cam);
+  last_keyframe_ = id;
+  // Covisibility from here on counts what the frame sees of the keyframe,
+  // so the next keyframe decision starts from 1 as after a new keyframe.
+  const std::unordered_set<FeatureId> tracked = tracked_features();
+  last_keyframe_features_.clear();
+  for (FeatureId f : keyframe_features_.at(id))
+    if (tracked.count(f)) last_keyframe_features_.push_back(f);
+  T_kf_previous_ = result.T_kf_cam;
+  T_world_previous_ = result.T_world_cam;
+  frames_since_keyframe_ = 0;
+}
+
+std::optional<Pose> Frontend::relocalize(const KeyframeKeypoints& keypoints, std::string* why) {
+  const RelocalizationConfig& rc = config_.relocalization;
+  const std::vector<GuidedMatch> matches =
+      map_.match_by_descriptor(keypoints.prepared, rc.max_hamming, rc.ratio);
+  if (static_cast<int>(matches.size()) < rc.min_inliers) {
+    *why = "relocalization: " + std::to_string(matches.size()) + " descriptor matches of " +
+           std::to_string(keypoints.keypoints.size()) + " keypoints against " +
+           std::to_string(map_.size()) + " map features";
+    return std::nullopt;
+  }
+  Points3 p_world, p_cam;
+  for (const GuidedMatch& m : matches) {
+    p_world.push_back(map_.find(m.feature)->p_world);
+    p_cam.push_back(keypoints.prepared.p_cam[m.keypoint]);
+  }
+  RansacConfig ransac = config_.ransac;
+  ransac.hypotheses = rc.hypotheses;
+  ransac.min_inliers = rc.min_inliers;
+  ransac.min_inlier_ratio = 0.0;
+  ransac.inlier_distance_m = rc.inlier_distance_m;
+  auto consensus = estimate_rigid_ransac(p_world, p_cam, ransac, rng_);
+  if (!consensus) {
+    *why = "relocalization: " + consensus.error();
+    return std::nullopt;
+  }
+  log_->info("relocalized: {} of {} descriptor matches agree", consensus->inliers.size(),
+             matches.size());
+  return consensus->T_dst_src.inverse();
+}
+
+void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result) {
+  result.T_world_cam = T_world_previous_;
+  result.map_matches = 0;
+  // VO and the map both refused these tracks: nothing in them is trusted.
+  tracks_.clear();
+  KeyframeKeypoints keypoints = detect_keypoints(frame, gray);
+  match_untracked_features(keypoints, result);
+  if (result.map_matches == 0 && config_.relocalization.enabled) {
+    ScopedTimer timer(timings_, "frontend.relocalize");
+    std::string why;
+    if (const auto T_world_cam = relocalize(keypoints, &why)) {
+      result.T_world_cam = *T_world_cam;
+      match_untracked_features(keypoints, result);
+      result.relocalized = result.map_matches > 0;
+    } else {
+      log_->debug("frame {}: {}", frame.sequence, why);
+    }
+  }
+  // Fresh keypoints with depth give the next frame's VO something to track,
+  // map features or not.
+  add_vo_tracks(keypoints);
   if (result.map_matches > 0) {
     result.status = TrackingStatus::kMapOnly;
   } else {
@@ -497,15 +613,10 @@ void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult&
   }
 }
 
-void Frontend::make_keyframe(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result,
-                             KeyframeUpdate* update) {
+void Frontend::make_keyframe(const RgbdFrame& frame, const KeyframeKeypoints& keypoints,
+                             FrameResult& result, KeyframeUpdate* update) {
   const KeyframeId id = next_keyframe_id_++;
   *update = KeyframeUpdate{};
-
-  // ORB over the whole image: descriptors for guided matching, candidates for
-  // new features and tracks.
-  KeyframeKeypoints keypoints = detect_keypoints(frame, gray);
-  if (initialized_) match_untracked_features(keypoints, result);
 
   GraphKeyframe kf;
   kf.id = id;
@@ -530,6 +641,7 @@ void Frontend::make_keyframe(const RgbdFrame& frame, const cv::Mat& gray, FrameR
     update->pose_constraints.push_back(c);
   }
 
+  keyframe_features_[id] = last_keyframe_features_;
   log_->debug("keyframe {}: {} orb, {} guided, {} re-observed, {} new", id,
               keypoints.keypoints.size(), result.guided_matches, reobserved, result.new_features);
   result.is_keyframe = true;

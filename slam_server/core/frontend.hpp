@@ -2,8 +2,11 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include <Eigen/Core>
@@ -56,6 +59,29 @@ struct KeyframeConfig {
   int max_new_features = 500;
   int pose_edge_below_measurements = 80;  // add a VO pose-to-pose edge when fewer re-observed
   double min_new_feature_distance_m = 0.01;
+  // A frame that needs a keyframe where one already is (the camera stands
+  // still or comes back) attaches to that keyframe instead of adding a new
+  // one, so the map grows with the place seen, not with time. The old
+  // keyframe must be this close and still see min_covisibility of its
+  // features after guided matching (lower than min_covisibility: what a
+  // new keyframe would add is then mostly there already).
+  bool reuse_on_revisit = true;
+  double revisit_max_translation_m = 0.05;
+  double revisit_max_rotation_deg = 5.0;
+  double revisit_min_covisibility = 0.6;
+};
+
+// Finding the map again after VO and guided matching around the last pose
+// both failed: the frame's ORB descriptors against every map feature, then
+// RANSAC on the 3-D pairs (no pose guess), then guided matching at that pose.
+struct RelocalizationConfig {
+  bool enabled = true;
+  int max_hamming = 50;
+  double ratio = 0.8;
+  // Descriptor pairs are mostly wrong: many hypotheses, no inlier share.
+  int hypotheses = 2000;
+  int min_inliers = 20;
+  double inlier_distance_m = 0.04;
 };
 
 struct FrontendConfig {
@@ -65,6 +91,7 @@ struct FrontendConfig {
   PoseRefinementConfig refinement;
   GuidedMatchingConfig matching;
   KeyframeConfig keyframes;
+  RelocalizationConfig relocalization;
   DepthNoiseConfig noise;
   uint32_t seed = 42;
 };
@@ -87,6 +114,8 @@ struct FrameResult {
   KeyframeId reference_keyframe = 0;
   Pose T_kf_cam = Pose::Identity();  // relative to the reference keyframe
   bool is_keyframe = false;
+  bool revisit = false;      // needed a keyframe, attached to an existing one it revisits
+  bool relocalized = false;  // lost, found again by descriptor matching against the whole map
   int tracks = 0;
   int vo_inliers = 0;
   int map_matches = 0;     // map features re-observed and kept by the refinement
@@ -148,8 +177,18 @@ class Frontend {
     std::vector<bool> free;
   };
 
-  void make_keyframe(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result,
-                     KeyframeUpdate* update);
+  // A new keyframe at the frame's pose from its (already guided-matched) keypoints.
+  void make_keyframe(const RgbdFrame& frame, const KeyframeKeypoints& keypoints,
+                     FrameResult& result, KeyframeUpdate* update);
+  // The existing keyframe the frame revisits (reuse_on_revisit), if any.
+  std::optional<KeyframeId> revisited_keyframe(const Pose& T_world_cam) const;
+  // Makes `id` the reference keyframe again; free keypoints top up the tracks.
+  void revisit_keyframe(KeyframeId id, const KeyframeKeypoints& keypoints, FrameResult& result);
+  // The camera pose from descriptor matches against the whole map, or nullopt.
+  std::optional<Pose> relocalize(const KeyframeKeypoints& keypoints, std::string* why);
+  // Fresh keypoints with depth as tracks without a map feature (VO only), up
+  // to target_tracks.
+  void add_vo_tracks(const KeyframeKeypoints& keypoints);
   // After VO and the map both failed: guided matching around the last pose and
   // fresh tracks; the status says whether the map was found again.
   void recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result);
@@ -163,6 +202,7 @@ class Frontend {
                        KeyframeUpdate* update);
   void refine_against_map(FrameResult& result);
   int measured_from_last_keyframe() const;
+  std::unordered_set<FeatureId> tracked_features() const;
 
   FrontendConfig config_;
   CameraIntrinsics camera_;
@@ -185,6 +225,8 @@ class Frontend {
   KeyframeId next_keyframe_id_ = 0;
   Pose T_kf_previous_ = Pose::Identity();  // previous frame relative to last_keyframe_
   std::vector<FeatureId> last_keyframe_features_;
+  // Features each keyframe measured or anchored, for revisits.
+  std::unordered_map<KeyframeId, std::vector<FeatureId>> keyframe_features_;
   uint64_t frames_since_keyframe_ = 0;
   uint64_t applied_version_ = 0;
 };

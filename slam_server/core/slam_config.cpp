@@ -118,6 +118,10 @@ void fields(Visitor& v, KeyframeConfig& c) {
   v.field("max_new_features", c.max_new_features);
   v.field("pose_edge_below_measurements", c.pose_edge_below_measurements);
   v.field("min_new_feature_distance_m", c.min_new_feature_distance_m);
+  v.field("reuse_on_revisit", c.reuse_on_revisit);
+  v.field("revisit_max_translation_m", c.revisit_max_translation_m);
+  v.field("revisit_max_rotation_deg", c.revisit_max_rotation_deg);
+  v.field("revisit_min_covisibility", c.revisit_min_covisibility);
 }
 
 void check(ConfigReader& r, const KeyframeConfig& c) {
@@ -129,6 +133,28 @@ void check(ConfigReader& r, const KeyframeConfig& c) {
   r.require(c.max_new_features >= 0, "max_new_features", ">= 0");
   r.require(c.pose_edge_below_measurements >= 0, "pose_edge_below_measurements", ">= 0");
   r.require(c.min_new_feature_distance_m >= 0.0, "min_new_feature_distance_m", ">= 0");
+  r.require(c.revisit_max_translation_m >= 0.0, "revisit_max_translation_m", ">= 0");
+  r.require(c.revisit_max_rotation_deg >= 0.0, "revisit_max_rotation_deg", ">= 0");
+  r.require(c.revisit_min_covisibility >= 0.0 && c.revisit_min_covisibility <= 1.0,
+            "revisit_min_covisibility", "in [0, 1]");
+}
+
+template <typename Visitor>
+void fields(Visitor& v, RelocalizationConfig& c) {
+  v.field("enabled", c.enabled);
+  v.field("max_hamming", c.max_hamming);
+  v.field("ratio", c.ratio);
+  v.field("hypotheses", c.hypotheses);
+  v.field("min_inliers", c.min_inliers);
+  v.field("inlier_distance_m", c.inlier_distance_m);
+}
+
+void check(ConfigReader& r, const RelocalizationConfig& c) {
+  r.require(c.max_hamming >= 0 && c.max_hamming <= 256, "max_hamming", "in [0, 256]");
+  r.require(c.ratio > 0.0 && c.ratio <= 1.0, "ratio", "in (0, 1]");
+  r.require(c.hypotheses >= 1, "hypotheses", ">= 1");
+  r.require(c.min_inliers >= 3, "min_inliers", ">= 3");
+  r.require(c.inlier_distance_m > 0.0, "inlier_distance_m", "> 0");
 }
 
 // Reads (or emits) one section and checks its ranges.
@@ -161,6 +187,7 @@ Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   load_section(r, "refinement", config.frontend.refinement);
   load_section(r, "matching", config.frontend.matching);
   load_section(r, "keyframes", config.frontend.keyframes);
+  load_section(r, "relocalization", config.frontend.relocalization);
   ConfigReader backend = r.section("backend");
   config.backend.load(backend);
   r.reject_unknown_keys();
@@ -185,6 +212,7 @@ std::string SlamConfig::to_yaml() const {
   emit_section(e, "refinement", frontend.refinement);
   emit_section(e, "matching", frontend.matching);
   emit_section(e, "keyframes", frontend.keyframes);
+  emit_section(e, "relocalization", frontend.relocalization);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\nbackend: " + backend.to_string();
 }

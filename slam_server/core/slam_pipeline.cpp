@@ -32,6 +32,8 @@ FrameResult SlamPipeline::process(const RgbdFrame& frame) {
     }
   }
   ++counters_.frames;
+  if (result.revisit) ++counters_.revisits;
+  if (result.relocalized) ++counters_.relocalizations;
   switch (result.status) {
     case TrackingStatus::kInitialized:
     case TrackingStatus::kTracking:

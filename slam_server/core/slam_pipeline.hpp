@@ -22,6 +22,8 @@ struct PipelineCounters {
   uint64_t lost = 0;
   uint64_t vo_failures = 0;
   uint64_t rejected_keyframes = 0;  // updates the back-end refused
+  uint64_t relocalizations = 0;     // lost frames found again against the whole map
+  uint64_t revisits = 0;            // keyframes not made: the frame revisited an existing one
   uint64_t snapshots_applied = 0;
 };
 

@@ -307,7 +307,9 @@ int main(int argc, char** argv) {
   const std::optional<size_t> total = inner->size_hint();
   rgbd::PrefetchingSource source(std::move(inner), 8);
 
-  rgbd::slam::SlamPipeline pipeline(*config, camera);
+  // Per-frame results only when they are written out (a bounded dataset).
+  const bool keep_results = !options.frontend_trajectory.empty() || !options.frame_stats.empty();
+  rgbd::slam::SlamPipeline pipeline(*config, camera, keep_results);
   uint64_t bad_frames = 0;
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;

@@ -4,8 +4,11 @@
 
 namespace rgbd::slam {
 
-SlamPipeline::SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera)
-    : frontend_(config.frontend, camera), backend_(config.backend) {}
+SlamPipeline::SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera,
+                           bool keep_frame_results)
+    : frontend_(config.frontend, camera),
+      backend_(config.backend),
+      keep_frame_results_(keep_frame_results) {}
 
 FrameResult SlamPipeline::process(const RgbdFrame& frame) {
   // The front-end works on the newest optimized map from here on.
@@ -50,7 +53,14 @@ FrameResult SlamPipeline::process(const RgbdFrame& frame) {
       break;
   }
   if (result.failure.rfind("vo:", 0) == 0) ++counters_.vo_failures;
-  results_.push_back(result);
+  FramePose& p = poses_.emplace_back();
+  p.stamp_ns = result.stamp_ns;
+  p.reference_keyframe = result.reference_keyframe;
+  p.q_kf_cam = Eigen::Quaterniond(result.T_kf_cam.linear());
+  p.t_kf_cam = result.T_kf_cam.translation();
+  p.q_world_cam = Eigen::Quaterniond(result.T_world_cam.linear());
+  p.t_world_cam = result.T_world_cam.translation();
+  if (keep_frame_results_) results_.push_back(result);
   return result;
 }
 
@@ -60,26 +70,38 @@ Status SlamPipeline::finish() {
 
 namespace {
 
-Pose pose_in(const MapSnapshot* snapshot, const FrameResult& r) {
-  if (snapshot) {
-    auto it = snapshot->T_world_kf.find(r.reference_keyframe);
-    if (it != snapshot->T_world_kf.end()) return it->second * r.T_kf_cam;
-  }
-  return r.T_world_cam;
+Pose make_pose(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  Pose T = Pose::Identity();
+  T.linear() = q.toRotationMatrix();
+  T.translation() = t;
+  return T;
 }
 
 }  // namespace
 
+Pose SlamPipeline::pose_in(const MapSnapshot* snapshot, KeyframeId reference, const Pose& T_kf_cam,
+                           const Pose& T_world_cam) {
+  if (snapshot) {
+    auto it = snapshot->T_world_kf.find(reference);
+    if (it != snapshot->T_world_kf.end()) return it->second * T_kf_cam;
+  }
+  return T_world_cam;
+}
+
 Pose SlamPipeline::optimized_pose(const FrameResult& result) const {
-  return pose_in(backend_.latest().get(), result);
+  return pose_in(backend_.latest().get(), result.reference_keyframe, result.T_kf_cam,
+                 result.T_world_cam);
 }
 
 Trajectory SlamPipeline::trajectory() const {
   const auto snapshot = backend_.latest();
   Trajectory trajectory;
-  trajectory.reserve(results_.size());
-  for (const FrameResult& r : results_)
-    trajectory.push_back({r.stamp_ns, pose_in(snapshot.get(), r)});
+  trajectory.reserve(poses_.size());
+  for (const FramePose& p : poses_) {
+    trajectory.push_back({p.stamp_ns, pose_in(snapshot.get(), p.reference_keyframe,
+                                              make_pose(p.q_kf_cam, p.t_kf_cam),
+                                              make_pose(p.q_world_cam, p.t_world_cam))});
+  }
   return trajectory;
 }
 

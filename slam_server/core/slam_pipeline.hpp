@@ -1,7 +1,10 @@
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "common/camera.hpp"
 #include "common/timing.hpp"
@@ -33,7 +36,11 @@ struct PipelineCounters {
 // its keyframe's optimized pose times the front-end's relative motion.
 class SlamPipeline {
  public:
-  SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera);
+  // keep_frame_results: also keep every FrameResult (frame_results(), for
+  // per-frame statistics); off, only the compact pose record per frame stays
+  // (about 130 bytes instead of 350 for a long-running server).
+  SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera,
+               bool keep_frame_results = false);
 
   // One frame (colour + registered depth); returns the front-end's view.
   FrameResult process(const RgbdFrame& frame);
@@ -47,14 +54,28 @@ class SlamPipeline {
   Pose optimized_pose(const FrameResult& result) const;
   // The back-end's newest solve (version 0 before the first). Any thread.
   std::shared_ptr<const MapSnapshot> latest_snapshot() const { return backend_.latest(); }
+  // Every frame's FrameResult; empty unless keep_frame_results.
   const std::vector<FrameResult>& frame_results() const { return results_; }
   const PipelineCounters& counters() const { return counters_; }
   const StageTimings& frontend_timings() const { return frontend_.timings(); }
   BackendStats backend_stats() const { return backend_.stats(); }
 
  private:
+  // What trajectory() needs of a frame: its keyframe and the poses relative
+  // to it and (when the keyframe is unknown to the back-end) in the world.
+  struct FramePose {
+    int64_t stamp_ns = 0;
+    KeyframeId reference_keyframe = 0;
+    Eigen::Quaterniond q_kf_cam, q_world_cam;
+    Eigen::Vector3d t_kf_cam, t_world_cam;
+  };
+  static Pose pose_in(const MapSnapshot* snapshot, KeyframeId reference, const Pose& T_kf_cam,
+                      const Pose& T_world_cam);
+
   Frontend frontend_;
   Backend backend_;
+  bool keep_frame_results_;
+  std::deque<FramePose> poses_;  // a deque: no doubling reserve over hours of frames
   std::vector<FrameResult> results_;
   PipelineCounters counters_;
 };

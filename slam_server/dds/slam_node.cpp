@@ -281,6 +281,14 @@ ProcessStatusRecord SlamNode::Impl::status_record() const {
   s.rejected = intake.rejected();
   s.events["streams"] = intake.streams();
   s.events["agent_lost"] = agents_lost;
+  if (pipeline) {
+    // What the front-end went through: frames lost, found again against the
+    // whole map, and keyframes not made because the place was known.
+    const PipelineCounters& c = pipeline->counters();
+    s.events["tracking_lost"] = c.lost;
+    s.events["relocalized"] = c.relocalizations;
+    s.events["keyframe_revisits"] = c.revisits;
+  }
   return s;
 }
 

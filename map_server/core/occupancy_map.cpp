@@ -369,11 +369,10 @@ void OccupancyMap::Impl::process(GraphJob& job) {
     std::lock_guard<std::mutex> lock(stats_mutex);
     ++counters.graphs_applied;
   }
-  if (reintegration || holding_graph()) {
-    pending_graph_version = job.graph.version;
-    return;
-  }
-  evaluate_graph(job.graph.version);
+  // Also after the resume deadline: release_pending_graph counts the restored
+  // keyframes that never came back and drops them before the evaluation.
+  pending_graph_version = job.graph.version;
+  release_pending_graph();
 }
 
 // A re-integration rebuilds from the clouds the map holds: one started

@@ -4,10 +4,12 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -62,6 +64,8 @@ class MapResume : public ::testing::Test {
     EXPECT_TRUE(fs::exists(config_.autosave.path));
     return saved;
   }
+
+  void check_graph_without_every_cloud(bool graph_after_the_deadline);
 
   fs::path dir_;
   MapConfig config_;
@@ -120,7 +124,9 @@ TEST_F(MapResume, AGraphWaitsForTheRestoredCloudsAndThenMatchesAFreshMap) {
   EXPECT_TRUE(full_bytes(map) == full_bytes(*reference));
 }
 
-TEST_F(MapResume, AGraphStopsWaitingForCloudsThatNeverComeBack) {
+// Keyframes 1-3 resumed, only the clouds of 1 and 2 come back; a graph that
+// moves 2 comes before or after the wait for the clouds has ended.
+void MapResume::check_graph_without_every_cloud(bool graph_after_the_deadline) {
   run_and_stop(3);
   config_.autosave.resume_wait_s = 0.3;
   const auto& scene = desk_scene();
@@ -135,6 +141,7 @@ TEST_F(MapResume, AGraphStopsWaitingForCloudsThatNeverComeBack) {
   // that a slow machine cannot pass the deadline before they are back.)
   for (size_t k = 0; k < 2; ++k) ASSERT_TRUE(map.insert_keyframe(scene.keyframes[k]).ok());
   ASSERT_TRUE(map.wait_idle());
+  if (graph_after_the_deadline) std::this_thread::sleep_for(std::chrono::milliseconds(500));
   ASSERT_TRUE(map.apply_graph(graph).ok());
   ASSERT_TRUE(map.wait_idle(10.0));
   const MapStats s = map.stats();
@@ -144,6 +151,16 @@ TEST_F(MapResume, AGraphStopsWaitingForCloudsThatNeverComeBack) {
   EXPECT_EQ(s.reintegrations_completed, 1u);
   auto reference = map_with(2, test::test_config(), {scene.keyframes[0].T_world_cam, moved});
   EXPECT_TRUE(full_bytes(map) == full_bytes(*reference));
+}
+
+TEST_F(MapResume, AGraphStopsWaitingForCloudsThatNeverComeBack) {
+  check_graph_without_every_cloud(false);
+}
+
+// Found under ThreadSanitizer (slow enough to pass the deadline): a graph
+// after the deadline skipped the count and kept keyframe 3 in the map.
+TEST_F(MapResume, AGraphAfterTheDeadlineAlsoDropsTheKeyframesThatNeverCameBack) {
+  check_graph_without_every_cloud(true);
 }
 
 TEST_F(MapResume, AResumedMapAutosavesWhatItResumedAndWhatCameAfter) {

@@ -18,7 +18,7 @@ struct SourceSpec {
     kOniFile,        // "oni:FILE": an .oni recording through OpenNI2's file device
     kTumFolder,      // "tum:DIR": a TUM RGB-D folder
     kRecording,      // "recording:FILE": a recording the agent wrote (already encoded)
-    kSynthetic,      // "synthetic:SCENE": the synthetic room (desk, rotation)
+    kSynthetic,      // "synthetic:SCENE": a synthetic scene (SyntheticSource::scene_names())
   };
   Kind kind = Kind::kSynthetic;
   std::string argument;  // path or scene name; empty for the device

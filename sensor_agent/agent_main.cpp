@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
   auto* o_source =
       app.add_option("--source", cli.source,
                      "openni2 | oni:FILE | tum:DIR | recording:FILE | synthetic:SCENE (desk, "
-                     "rotation); default " +
+                     "rotation, messor_tripod95, messor_tripod45, messor_crawl); default " +
                          cli.source);
   auto* o_camera = app.add_option("--camera", cli.camera,
                                   "intrinsics: auto (the source's own), a preset or a YAML file");

@@ -21,21 +21,49 @@ int main(int argc, char** argv) {
   app.add_option("--scene", options.scene, "scene and camera motion: " + scenes)
       ->required()
       ->check(CLI::IsMember(rgbd::SyntheticSource::scene_names()));
-  app.add_option("--frames", options.frames, "number of frames (30 Hz)")
-      ->required()
-      ->check(CLI::Range(1, 1'000'000));
+  auto* frames_option =
+      app.add_option("--frames", options.frames,
+                     "number of frames (30 Hz); default the scene's: 300, the walking scenes " +
+                         std::to_string(rgbd::SyntheticSource::kWalkDefaultLaps) + " laps")
+          ->check(CLI::Range(1, 1'000'000));
   app.add_option("--seed", options.seed, "seed of textures, motion phases and noise")->required();
   app.add_option("--out", out_dir, "output folder (created if missing)")->required();
   app.add_option("--noise", options.noise,
                  "depth noise sigma at 1 m in metres, growing with depth squared (0 = off)")
       ->check(CLI::Range(0.0, 0.05))
       ->capture_default_str();
-  app.add_option("--blur", options.blur, "motion blur length in pixels (0 = off)")
+  app.add_option("--blur", options.blur,
+                 "fixed motion blur length in pixels (0 = off; the walking scenes: their gait "
+                 "blur)")
       ->check(CLI::Range(0.0, 64.0))
+      ->capture_default_str();
+  app.add_option("--gait-blur", options.gait_blur,
+                 "walking scenes: scale of the blur by the gait's motion over a 20 ms exposure "
+                 "(0 = off)")
+      ->check(CLI::Range(0.0, 4.0))
       ->capture_default_str();
   bool quiet = false;
   app.add_flag("--quiet", quiet, "no progress display");
+  // The walking scenes' gaits, from the code that moves them.
+  std::string walks =
+      "Walking scenes (Messor II hexapod, camera 0.40 m high on a 0.25 m mast, tilted down 20 "
+      "deg, laps around a 1.4 m square on a 2 x 2 m mockup):\n"
+      "  scene            gait    speed  step     bounce  pitch    roll     shake\n";
+  for (const auto& name : rgbd::SyntheticSource::scene_names()) {
+    auto path = rgbd::CameraPath::make(name, 1);
+    if (!path || !path->gait()) continue;
+    const rgbd::HexapodGait& g = *path->gait();
+    char row[200];
+    std::snprintf(row, sizeof row,
+                  "  %-16s %-7s %.3f  %.2f Hz  %.1f mm  %.1f deg  %.1f deg  %.2f deg at %.0f Hz\n",
+                  name.c_str(), g.name.c_str(), g.speed_mps, path->step_hz(), 1000.0 * g.bounce_m,
+                  g.pitch_deg, g.roll_deg, g.vibration_deg, g.vibration_hz);
+    walks += row;
+  }
+  app.footer(walks);
   CLI11_PARSE(app, argc, argv);
+  if (frames_option->count() == 0)
+    options.frames = rgbd::SyntheticSource::default_frames(options.scene);
 
   auto source = rgbd::SyntheticSource::open(options);
   if (!source) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numeric>
 
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
@@ -461,6 +462,101 @@ SyntheticScene SyntheticScene::make_room(uint64_t seed) {
   return scene;
 }
 
+SyntheticScene SyntheticScene::make_mockup(uint64_t seed) {
+  SyntheticScene scene;
+  uint64_t salt = 0;
+  // A distinct stream from make_room's, so the two worlds differ for one seed.
+  const uint64_t world_seed = mix_seed(seed, 0x4D6573736F72ULL);
+  // Hidden faces: what rests on the floor or against a wall, and what the
+  // camera, never higher than 0.41 m, cannot see (tops above it, the
+  // ceiling, the outside of the mockup's boards).
+  constexpr int kBottom = 1 << 4, kTop = 1 << 5;
+  auto add = [&](const Eigen::Vector3d& centre, const Eigen::Vector3d& half, double yaw_deg,
+                 double texel_m, int hidden, bool inside = false) {
+    TexturedBox box;
+    box.T_world_box = Pose::Identity();
+    box.T_world_box.translation() = centre;
+    box.T_world_box.linear() =
+        Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    box.half_extents_m = half;
+    box.inside = inside;
+    box.texel_m = texel_m;
+    for (int f = 0; f < 6; ++f) box.hidden_faces[f] = (hidden >> f) & 1;
+    scene.add_box(box, mix_seed(world_seed, ++salt));
+  };
+  using V = Eigen::Vector3d;
+  // Parts of a piece of furniture placed at (x, y) turned by yaw: offsets in
+  // the piece's own frame.
+  const auto place = [](double x, double y, double yaw_deg, double dx, double dy, double z) {
+    const double c = std::cos(yaw_deg * kDeg), s = std::sin(yaw_deg * kDeg);
+    return V(x + c * dx - s * dy, y + s * dx + c * dy, z);
+  };
+  constexpr double kFloor = -0.03;  // the room's floor; the mockup's surface is z = 0
+  // The room: x in [-3.2, 3.2], y in [-3.0, 3.0], z in [-0.03, 2.8].
+  add(V(0.0, 0.0, 0.5 * (2.8 + kFloor)), V(3.2, 3.0, 0.5 * (2.8 - kFloor)), 0.0, 0.0125, kTop,
+      true);
+  // The mockup: a 3 cm board with a fine texture (the ground 0.41 m ahead is
+  // seen at ~1 mm per pixel), its sides hidden behind the 15 cm edge boards.
+  constexpr int kSides = 15;
+  add(V(0.0, 0.0, 0.5 * kFloor), V(1.0, 1.0, -0.5 * kFloor), 0.0, 0.003, kBottom | kSides);
+  for (int side = 0; side < 2; ++side) {
+    const double sign = side ? 1.0 : -1.0;
+    add(V(1.01 * sign, 0.0, 0.06), V(0.01, 1.02, 0.09), 0.0, 0.004, kBottom | 1 << side);
+    add(V(0.0, 1.01 * sign, 0.06), V(1.0, 0.01, 0.09), 0.0, 0.004, kBottom | 1 << (2 + side));
+  }
+  // Inside the lap (clear of the robot, which walks 0.7 m from the centre): a
+  // block, a cube, a plate; two small boxes in the mockup's corners.
+  add(V(0.1, 0.12, 0.08), V(0.16, 0.11, 0.08), 20.0, 0.003, kBottom);
+  add(V(-0.22, -0.18, 0.06), V(0.06, 0.06, 0.06), -30.0, 0.003, kBottom);
+  add(V(0.18, -0.22, 0.02), V(0.13, 0.10, 0.02), 10.0, 0.003, kBottom);
+  add(V(0.92, 0.92, 0.045), V(0.045, 0.045, 0.045), 30.0, 0.003, kBottom);
+  add(V(-0.93, -0.91, 0.07), V(0.035, 0.06, 0.07), -10.0, 0.003, kBottom);
+  // A desk against the far wall: its top (seen from below) on four legs.
+  add(V(0.3, 2.55, 0.72), V(0.8, 0.4, 0.02), 0.0, 0.005, kTop);
+  for (double dx : {-0.76, 0.76})
+    for (double dy : {-0.36, 0.36})
+      add(V(0.3 + dx, 2.55 + dy, 0.5 * (0.70 + kFloor)), V(0.025, 0.025, 0.5 * (0.70 - kFloor)),
+          0.0, 0.004, kBottom);
+  // Two chairs: seat, four thin legs, backrest.
+  const auto chair = [&](double x, double y, double yaw_deg) {
+    add(place(x, y, yaw_deg, 0, 0, 0.45), V(0.21, 0.21, 0.02), yaw_deg, 0.004, kTop);
+    for (double dx : {-0.18, 0.18})
+      for (double dy : {-0.18, 0.18})
+        add(place(x, y, yaw_deg, dx, dy, 0.5 * (0.43 + kFloor)),
+            V(0.015, 0.015, 0.5 * (0.43 - kFloor)), yaw_deg, 0.003, kBottom);
+    add(place(x, y, yaw_deg, 0, 0.2, 0.72), V(0.2, 0.015, 0.25), yaw_deg, 0.004, kTop);
+  };
+  chair(0.5, 1.85, 0.0);
+  chair(-1.6, -1.9, 140.0);
+  // A wheeled robot: body on four wheels, a sensor box on top.
+  const double robot_x = -1.75, robot_y = 1.5, robot_yaw = 30.0;
+  add(place(robot_x, robot_y, robot_yaw, 0, 0, 0.15), V(0.25, 0.19, 0.11), robot_yaw, 0.004,
+      kBottom);
+  for (double dx : {-0.13, 0.13})
+    for (double dy : {-0.22, 0.22})
+      add(place(robot_x, robot_y, robot_yaw, dx, dy, kFloor + 0.1), V(0.1, 0.025, 0.1), robot_yaw,
+          0.003, kBottom);
+  add(place(robot_x, robot_y, robot_yaw, 0.05, 0, 0.32), V(0.1, 0.08, 0.06), robot_yaw, 0.003,
+      kBottom);
+  // Against the walls (the face at the wall hidden): a cabinet, low
+  // cupboards, a rack, a radiator, a chart.
+  add(V(-2.95, -0.6, 0.5 * (1.77 + kFloor)), V(0.25, 0.6, 0.5 * (1.77 - kFloor)), 0.0, 0.006,
+      kBottom | kTop | 1 << 0);
+  add(V(0.4, -2.78, 0.5 * (0.87 + kFloor)), V(1.1, 0.22, 0.5 * (0.87 - kFloor)), 0.0, 0.006,
+      kBottom | kTop | 1 << 2);
+  add(V(2.88, 0.6, 0.5 * (1.17 + kFloor)), V(0.3, 0.35, 0.5 * (1.17 - kFloor)), 0.0, 0.006,
+      kBottom | kTop | 1 << 1);
+  add(V(3.17, -1.2, 0.45), V(0.03, 0.5, 0.3), 0.0, 0.005, kTop | 1 << 1);
+  add(V(-3.185, 1.4, 0.6), V(0.015, 0.6, 0.4), 0.0, 0.006, kTop | 1 << 0);
+  // On the floor: cartons, a toolbox, a bucket-sized box.
+  add(V(2.3, -1.9, kFloor + 0.25), V(0.3, 0.25, 0.25), 15.0, 0.006, kBottom);
+  add(V(2.2, 2.0, kFloor + 0.2), V(0.25, 0.35, 0.2), -25.0, 0.006, kBottom);
+  add(V(-2.2, -2.2, kFloor + 0.3), V(0.35, 0.3, 0.3), 35.0, 0.006, kBottom);
+  add(V(-0.5, -1.7, kFloor + 0.12), V(0.25, 0.12, 0.12), 5.0, 0.004, kBottom);
+  add(V(1.6, 1.4, kFloor + 0.18), V(0.15, 0.15, 0.18), 0.0, 0.004, kBottom);
+  return scene;
+}
+
 Result<RenderedImages> SyntheticScene::render(const CameraIntrinsics& camera,
                                               const Pose& T_world_cam,
                                               const RenderOptions& options) const {
@@ -777,7 +873,91 @@ double sweep_shape(double s) {
          kPeak;
 }
 
+// A point of the walking lap at arc length s (any s: laps repeat): position
+// on the ground plane and heading (rad, about world z, 0 = along +x).
+struct LapPoint {
+  Eigen::Vector2d xy;
+  double heading = 0.0;
+};
+LapPoint lap_point(double s) {
+  constexpr double r = kWalkCornerRadiusM;
+  constexpr double straight = kWalkLapSideM - 2.0 * r;
+  const double quarter = straight + 0.5 * kPi * r;
+  const double lap = 4.0 * quarter;
+  double u = std::fmod(s, lap);
+  if (u < 0.0) u += lap;
+  const int j = std::min(3, static_cast<int>(u / quarter));
+  u -= j * quarter;
+  // Quarter 0: the side y = -side/2 walked along +x, then the arc turning
+  // left into the side x = +side/2; quarter j is quarter 0 turned j * 90 deg.
+  Eigen::Vector2d p;
+  double heading;
+  if (u < straight) {
+    p = Eigen::Vector2d(-0.5 * straight + u, -0.5 * kWalkLapSideM);
+    heading = 0.0;
+  } else {
+    const double theta = -0.5 * kPi + (u - straight) / r;
+    p = Eigen::Vector2d(0.5 * straight + r * std::cos(theta),
+                        -0.5 * straight + r * std::sin(theta));
+    heading = theta + 0.5 * kPi;
+  }
+  const Eigen::Rotation2Dd turn(0.5 * kPi * j);
+  return {turn * p, heading + 0.5 * kPi * j};
+}
+
+// The camera on its mast, tilted down, in the trunk frame (x forward, y
+// left, z up; origin at the trunk's centre).
+Pose camera_on_mast() {
+  Pose T_trunk_cam = Pose::Identity();
+  T_trunk_cam.linear() = look_along(
+      Eigen::Vector3d(std::cos(kWalkTiltDeg * kDeg), 0.0, -std::sin(kWalkTiltDeg * kDeg)));
+  T_trunk_cam.translation() = Eigen::Vector3d(0.0, 0.0, kWalkMastM);
+  return T_trunk_cam;
+}
+
 }  // namespace
+
+double walking_lap_length_m() {
+  return 4.0 * (kWalkLapSideM - 2.0 * kWalkCornerRadiusM) + 2.0 * kPi * kWalkCornerRadiusM;
+}
+
+std::optional<HexapodGait> walking_gait(const std::string& scene) {
+  HexapodGait g;
+  if (scene == "messor_tripod95" || scene == "messor_tripod45") {
+    const bool fast = scene == "messor_tripod95";
+    g.name = "tripod";
+    g.speed_mps = (fast ? 0.95 : 0.45) * 0.16;
+    g.step_m = 0.10;
+    g.swing_fraction = 0.75;
+    g.pitch_period_steps = 1;
+    g.roll_period_steps = 2;
+    g.bounce_m = 0.005;
+    g.pitch_deg = 1.0;
+    g.roll_deg = 1.5;
+    g.yaw_deg = 0.8;
+    g.surge = 0.15;
+    g.vibration_deg = fast ? 1.3 : 0.6;
+    g.vibration_hz = 7.0;
+    return g;
+  }
+  if (scene == "messor_crawl") {
+    g.name = "crawl";
+    g.speed_mps = 0.05;
+    g.step_m = 0.02;
+    g.swing_fraction = 0.5;
+    g.pitch_period_steps = 3;
+    g.roll_period_steps = 6;
+    g.bounce_m = 0.0015;
+    g.pitch_deg = 0.4;
+    g.roll_deg = 0.6;
+    g.yaw_deg = 0.0;
+    g.surge = 0.05;
+    g.vibration_deg = 0.12;
+    g.vibration_hz = 7.0;
+    return g;
+  }
+  return std::nullopt;
+}
 
 Result<CameraPath> CameraPath::make(const std::string& scene, uint64_t seed) {
   CameraPath path;
@@ -807,11 +987,94 @@ Result<CameraPath> CameraPath::make(const std::string& scene, uint64_t seed) {
     for (int k = 0; k < 12; ++k) path.sweep_signs_.push_back(rng.uniform() < 0.5 ? -1.0 : 1.0);
     return path;
   }
-  return Result<CameraPath>::failure("unknown synthetic scene '" + scene +
-                                     "' (known: desk, rotation)");
+  if (std::optional<HexapodGait> gait = walking_gait(scene)) {
+    path.walking_ = true;
+    path.gait_ = *gait;
+    // Whole gait cycles per lap (the step shortened or stretched a little),
+    // so that laps repeat.
+    const int cycle = std::lcm(gait->pitch_period_steps, gait->roll_period_steps);
+    const double lap = walking_lap_length_m();
+    const long cycles = std::max(1L, std::lround(lap / (gait->step_m * cycle)));
+    path.gait_.step_m = lap / static_cast<double>(cycles * cycle);
+    path.step_hz_ = gait->speed_mps / path.gait_.step_m;
+    const double straight = kWalkLapSideM - 2.0 * kWalkCornerRadiusM;
+    const double quarter = straight + 0.5 * kPi * kWalkCornerRadiusM;
+    path.start_s_m_ = rng.below(4) * quarter + 0.5 * straight;
+    path.start_steps_ = rng.uniform();
+    path.shake_seed_ = rng.next_u64();
+    const LapPoint start = lap_point(path.start_s_m_);
+    Pose T_world_trunk = Pose::Identity();
+    T_world_trunk.linear() =
+        Eigen::AngleAxisd(start.heading, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    T_world_trunk.translation() =
+        Eigen::Vector3d(start.xy.x(), start.xy.y(), kWalkCameraHeightM - kWalkMastM);
+    path.base_ = T_world_trunk * camera_on_mast();
+    return path;
+  }
+  return Result<CameraPath>::failure(
+      "unknown synthetic scene '" + scene +
+      "' (known: desk, rotation, messor_tripod95, messor_tripod45, messor_crawl)");
+}
+
+double CameraPath::lap_period_s() const {
+  return walking_ ? walking_lap_length_m() / gait_.speed_mps : 0.0;
+}
+
+GaitPhase CameraPath::gait_at(double t_s) const {
+  GaitPhase phase;
+  if (!walking_) return phase;
+  const double steps = start_steps_ + step_hz_ * t_s;
+  const double k = std::floor(steps);
+  phase.step = static_cast<long>(k);
+  phase.phase = steps - k;
+  phase.swing = phase.phase < gait_.swing_fraction;
+  if (phase.swing) {
+    const double e = std::sin(kPi * phase.phase / gait_.swing_fraction);
+    phase.envelope = e * e;
+  }
+  return phase;
+}
+
+Pose CameraPath::walking_pose_at(double t_s) const {
+  const HexapodGait& g = gait_;
+  const double steps = start_steps_ + step_hz_ * t_s;
+  // Zero in the middle of the swing of step 0: the trunk sags lowest there
+  // (three legs, or five, carry it) and is highest in the support phase.
+  const double from_mid_swing = steps - 0.5 * g.swing_fraction;
+  const double start_from_mid_swing = start_steps_ - 0.5 * g.swing_fraction;
+  // Speed v (1 + surge cos(2 pi from_mid_swing)), fastest mid-swing.
+  const double surge_m = g.surge * g.speed_mps / (2.0 * kPi * step_hz_);
+  const double s =
+      start_s_m_ + g.speed_mps * t_s +
+      surge_m * (std::sin(2.0 * kPi * from_mid_swing) - std::sin(2.0 * kPi * start_from_mid_swing));
+  const LapPoint lap = lap_point(s);
+  const double bounce = -g.bounce_m * std::cos(2.0 * kPi * from_mid_swing);
+  double pitch = g.pitch_deg * kDeg * std::sin(2.0 * kPi * from_mid_swing / g.pitch_period_steps);
+  double roll = g.roll_deg * kDeg * std::cos(2.0 * kPi * from_mid_swing / g.roll_period_steps);
+  double yaw = g.yaw_deg * kDeg * std::sin(2.0 * kPi * from_mid_swing / g.roll_period_steps);
+  const GaitPhase phase = gait_at(t_s);
+  if (phase.envelope > 0.0 && g.vibration_deg > 0.0) {
+    // The shake of this step: its own strength and phases, from the seed.
+    Rng rng(mix_seed(shake_seed_, static_cast<uint64_t>(phase.step)));
+    const double amplitude = g.vibration_deg * kDeg * rng.uniform(0.7, 1.3) * phase.envelope;
+    const double arg = 2.0 * kPi * g.vibration_hz * phase.phase / step_hz_;
+    pitch += amplitude * std::sin(arg + rng.uniform(0.0, 2.0 * kPi));
+    roll += amplitude * std::sin(arg + rng.uniform(0.0, 2.0 * kPi));
+    yaw += 0.7 * amplitude * std::sin(arg + rng.uniform(0.0, 2.0 * kPi));
+  }
+  Pose T_world_trunk = Pose::Identity();
+  T_world_trunk.linear() = (Eigen::AngleAxisd(lap.heading + yaw, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                               .toRotationMatrix();
+  T_world_trunk.translation() =
+      Eigen::Vector3d(lap.xy.x(), lap.xy.y(), kWalkCameraHeightM - kWalkMastM + bounce);
+  static const Pose kTrunkCam = camera_on_mast();
+  return T_world_trunk * kTrunkCam;
 }
 
 Pose CameraPath::pose_at(double t_s) const {
+  if (walking_) return walking_pose_at(t_s);
   const auto eval = [t_s](const std::vector<Wave>& waves) {
     double sum = 0.0;
     for (const Wave& w : waves) sum += w.amplitude * std::sin(w.omega * t_s + w.phase);
@@ -866,6 +1129,25 @@ void add_depth_noise(cv::Mat& depth, double depth_units_per_metre, double sigma_
   });
 }
 
+double image_motion_length(const CameraIntrinsics& camera, const cv::Mat& depth,
+                           double depth_units_per_metre, const Pose& T_prev_cur) {
+  double sum = 0.0;
+  int samples = 0;
+  for (int gy = 0; gy < 12; ++gy) {
+    for (int gx = 0; gx < 16; ++gx) {
+      const int u = (2 * gx + 1) * depth.cols / 32, v = (2 * gy + 1) * depth.rows / 24;
+      const uint16_t raw = depth.at<uint16_t>(v, u);
+      if (raw == 0) continue;
+      const Eigen::Vector3d p_prev =
+          T_prev_cur * camera.backproject(u, v, raw / depth_units_per_metre);
+      if (p_prev.z() <= 0.05) continue;
+      sum += (Eigen::Vector2d(u, v) - camera.project(p_prev)).squaredNorm();
+      ++samples;
+    }
+  }
+  return samples == 0 ? 0.0 : std::sqrt(sum / samples);
+}
+
 Eigen::Vector2d image_motion_direction(const CameraIntrinsics& camera, const cv::Mat& depth,
                                        double depth_units_per_metre, const Pose& T_prev_cur) {
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
@@ -889,8 +1171,46 @@ Eigen::Vector2d image_motion_direction(const CameraIntrinsics& camera, const cv:
   return solver.eigenvectors().col(1).normalized();
 }
 
+namespace {
+
+// filter2D (border replicated) with a sparse line kernel, in src's type.
+// OpenCV filters kernels up to 11 x 11 directly, skipping zero taps (well
+// under a millisecond here), but switches to a DFT above that, some 30x
+// slower at 640 x 480; so larger kernels go in pieces of at most 11 x 11 on
+// a padded float copy, summed.
+cv::Mat filter_line(const cv::Mat& src, const cv::Mat& kernel) {
+  constexpr int kPiece = 11;
+  cv::Mat dst;
+  if (kernel.rows <= kPiece && kernel.cols <= kPiece) {
+    cv::filter2D(src, dst, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    return dst;
+  }
+  const int cx = kernel.cols / 2, cy = kernel.rows / 2;
+  cv::Mat padded;
+  src.convertTo(padded, CV_32F);
+  cv::copyMakeBorder(padded, padded, cy, cy, cx, cx, cv::BORDER_REPLICATE);
+  cv::Mat sum(src.size(), CV_MAKETYPE(CV_32F, src.channels()), cv::Scalar::all(0));
+  for (int y0 = 0; y0 < kernel.rows; y0 += kPiece) {
+    for (int x0 = 0; x0 < kernel.cols; x0 += kPiece) {
+      const cv::Rect rect(x0, y0, std::min(kPiece, kernel.cols - x0),
+                          std::min(kPiece, kernel.rows - y0));
+      const cv::Mat piece = kernel(rect).clone();
+      if (cv::countNonZero(piece) == 0) continue;
+      // Tap (x0 + i, y0 + j) reads padded(p + (x0 + i, y0 + j)): the piece
+      // anchored at its corner, read at p + (x0, y0).
+      cv::Mat part;
+      cv::filter2D(padded, part, CV_32F, piece, cv::Point(0, 0), 0, cv::BORDER_REPLICATE);
+      sum += part(cv::Rect(x0, y0, src.cols, src.rows));
+    }
+  }
+  sum.convertTo(dst, src.type());
+  return dst;
+}
+
+}  // namespace
+
 void apply_motion_blur(cv::Mat& color, cv::Mat& depth, double length_px,
-                       const Eigen::Vector2d& direction) {
+                       const Eigen::Vector2d& direction, DepthBlur depth_blur) {
   if (!(length_px > 0.0) || color.empty()) return;
   Eigen::Vector2d dir = direction.norm() > 1e-9 ? direction.normalized() : Eigen::Vector2d(1, 0);
   // Line kernel: the segment of length_px through the centre, splatted bilinearly.
@@ -908,17 +1228,17 @@ void apply_motion_blur(cv::Mat& color, cv::Mat& depth, double length_px,
     kernel.at<float>(y0 + 1, x0 + 1) += fx * fy;
   }
   kernel /= cv::sum(kernel)[0];
-  cv::Mat blurred;
-  cv::filter2D(color, blurred, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
-  color = blurred;
+  color = filter_line(color, kernel);
 
   if (depth.empty() || depth.type() != CV_16UC1) return;
   cv::Mat z, valid, z_sum, w_sum;
   depth.convertTo(z, CV_32F);
   cv::compare(depth, 0, valid, cv::CMP_GT);
   valid.convertTo(valid, CV_32F, 1.0 / 255.0);
-  cv::filter2D(z, z_sum, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
-  cv::filter2D(valid, w_sum, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  z_sum = filter_line(z, kernel);
+  w_sum = filter_line(valid, kernel);
+  const bool drop = depth_blur == DepthBlur::kSmearAndDrop;
+  constexpr float kDropChange = 0.1f;  // relative change of the mixed depth that loses the pixel
   for (int v = 0; v < depth.rows; ++v) {
     uint16_t* row = depth.ptr<uint16_t>(v);
     const float* zs = z_sum.ptr<float>(v);
@@ -929,9 +1249,14 @@ void apply_motion_blur(cv::Mat& color, cv::Mat& depth, double length_px,
         continue;
       }
       const float mixed = zs[u] / ws[u];
+      const float change = std::fabs(mixed - row[u]);
+      if (drop && row[u] != 0 && change > kDropChange * row[u]) {
+        row[u] = 0;
+        continue;
+      }
       // Only where foreground and background meet does the value change;
       // planar interiors (tiny relative change) keep their exact depth.
-      if (row[u] == 0 || std::fabs(mixed - row[u]) > 0.01f * row[u])
+      if (row[u] == 0 || change > 0.01f * row[u])
         row[u] = static_cast<uint16_t>(std::clamp(std::lround(mixed), 1L, 65535L));
     }
   }

@@ -1,12 +1,52 @@
 #include "common/sources/synthetic_source.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
 namespace rgbd {
 
+namespace {
+
+// The camera's motion over the exposure of the frame at t_s (centred on it).
+Pose exposure_motion(const CameraPath& path, double t_s) {
+  return path.pose_at(t_s - 0.5 * kWalkExposureS).inverse() *
+         path.pose_at(t_s + 0.5 * kWalkExposureS);
+}
+
+// The blur of a walking frame: the RMS image motion over the exposure,
+// measured on a 16 x 12 view rendered at the frame's pose (the grid
+// image_motion_length samples, so nothing else is cast) and scaled back to
+// the camera's pixels.
+Result<double> exposure_motion_px(const SyntheticScene& scene, const CameraIntrinsics& camera,
+                                  const CameraPath& path, double t_s) {
+  CameraIntrinsics probe = camera;
+  const double scale = camera.width / 16.0;
+  probe.width = 16;
+  probe.height = std::max(1, static_cast<int>(std::lround(camera.height / scale)));
+  probe.fx = camera.fx / scale;
+  probe.fy = camera.fy / scale;
+  probe.cx = (camera.cx + 0.5) / scale - 0.5;
+  probe.cy = (camera.cy + 0.5) / scale - 0.5;
+  RenderOptions options;
+  options.edge_subsamples = 1;
+  auto view = scene.render(probe, path.pose_at(t_s), options);
+  if (!view) return Result<double>::failure(view.error());
+  return scale * image_motion_length(probe, view->depth, camera.depth_units_per_metre,
+                                     exposure_motion(path, t_s));
+}
+
+}  // namespace
+
 std::vector<std::string> SyntheticSource::scene_names() {
-  return {"desk", "rotation"};
+  return {"desk", "rotation", "messor_tripod95", "messor_tripod45", "messor_crawl"};
+}
+
+size_t SyntheticSource::default_frames(const std::string& scene) {
+  const std::optional<HexapodGait> gait = walking_gait(scene);
+  if (!gait) return 300;
+  return static_cast<size_t>(
+      std::lround(kWalkDefaultLaps * walking_lap_length_m() / gait->speed_mps * kSyntheticRateHz));
 }
 
 Result<std::unique_ptr<SyntheticSource>> SyntheticSource::open(const Options& options) {
@@ -22,13 +62,18 @@ Result<std::unique_ptr<SyntheticSource>> SyntheticSource::open(const Options& op
   if (!std::isfinite(options.blur) || options.blur < 0.0 || options.blur > 64.0)
     return R::failure("synthetic source: blur (pixels) must be in [0, 64], got " +
                       std::to_string(options.blur));
+  if (!std::isfinite(options.gait_blur) || options.gait_blur < 0.0 || options.gait_blur > 4.0)
+    return R::failure("synthetic source: gait blur (a scale) must be in [0, 4], got " +
+                      std::to_string(options.gait_blur));
   auto camera = load_camera(options.camera_preset);
   if (!camera) return R::failure(camera.error());
 
   std::unique_ptr<SyntheticSource> source(new SyntheticSource());
   source->options_ = options;
   source->camera_ = *camera;
-  source->scene_ = SyntheticScene::make_room(options.seed);
+  source->scene_ = path->gait() ? SyntheticScene::make_mockup(options.seed)
+                                : SyntheticScene::make_room(options.seed);
+  source->path_ = *path;
   source->groundtruth_.reserve(options.frames);
   for (size_t i = 0; i < options.frames; ++i)
     source->groundtruth_.push_back({synthetic_stamp_ns(i), path->pose_at(synthetic_time_s(i))});
@@ -57,12 +102,32 @@ Result<RgbdFrame> SyntheticSource::render_frame(size_t index) const {
     const Eigen::Vector2d direction =
         image_motion_direction(camera_, frame.depth, frame.depth_units_per_metre, T_other_cur);
     apply_motion_blur(frame.color, frame.depth, options_.blur, direction);
+  } else if (path_.gait() && options_.gait_blur > 0.0) {
+    const double t_s = synthetic_time_s(index);
+    auto length = exposure_motion_px(scene_, camera_, path_, t_s);
+    if (!length) return Result<RgbdFrame>::failure(length.error());
+    const Eigen::Vector2d direction = image_motion_direction(
+        camera_, frame.depth, frame.depth_units_per_metre, exposure_motion(path_, t_s));
+    apply_motion_blur(frame.color, frame.depth, options_.gait_blur * *length, direction,
+                      DepthBlur::kSmearAndDrop);
   }
   if (options_.noise > 0.0) {
     const uint64_t noise_seed = options_.seed * 0x9E3779B97F4A7C15ULL + index + 1;
     add_depth_noise(frame.depth, frame.depth_units_per_metre, options_.noise, noise_seed);
   }
   return frame;
+}
+
+Result<double> SyntheticSource::blur_px(size_t index) const {
+  if (index >= groundtruth_.size())
+    return Result<double>::failure("synthetic frame " + std::to_string(index) +
+                                   " is beyond the stream's " +
+                                   std::to_string(groundtruth_.size()) + " frames");
+  if (options_.blur > 0.0) return options_.blur;
+  if (!path_.gait() || options_.gait_blur <= 0.0) return 0.0;
+  auto length = exposure_motion_px(scene_, camera_, path_, synthetic_time_s(index));
+  if (!length) return length;
+  return options_.gait_blur * *length;
 }
 
 SourceItem SyntheticSource::next() {
@@ -75,8 +140,12 @@ SourceItem SyntheticSource::next() {
 std::string SyntheticSource::describe() const {
   std::ostringstream out;
   out << "synthetic scene '" << options_.scene << "' (" << options_.frames << " frames, seed "
-      << options_.seed << ", noise " << options_.noise << " m at 1 m, blur " << options_.blur
-      << " px)";
+      << options_.seed << ", noise " << options_.noise << " m at 1 m, blur ";
+  if (path_.gait() && options_.blur <= 0.0 && options_.gait_blur > 0.0) {
+    out << "of the " << path_.gait()->name << " gait x " << options_.gait_blur << ")";
+  } else {
+    out << options_.blur << " px)";
+  }
   return out.str();
 }
 

@@ -4,7 +4,7 @@
 # values are rejected. Units are in the key names.
 
 # openni2 (the first device) | oni:FILE | tum:DIR | recording:FILE |
-# synthetic:SCENE (desk, rotation)
+# synthetic:SCENE (desk, rotation, messor_tripod95, messor_tripod45, messor_crawl)
 source: synthetic:desk
 camera: auto          # auto: the source's own; or a preset name, or a YAML camera file
 camera_id: ""         # "" = from the source (openni2, oni:NAME, tum:FOLDER, synthetic:SCENE)

@@ -40,7 +40,9 @@ TEST(SyntheticSource, RejectsUnknownSceneAndBadValues) {
   auto preset = options_for("desk", 10);
   preset.camera_preset = "nonesuch";
   EXPECT_FALSE(SyntheticSource::open(preset).ok());
-  EXPECT_EQ(SyntheticSource::scene_names(), (std::vector<std::string>{"desk", "rotation"}));
+  EXPECT_EQ(SyntheticSource::scene_names(),
+            (std::vector<std::string>{"desk", "rotation", "messor_tripod95", "messor_tripod45",
+                                      "messor_crawl"}));
 }
 
 TEST(SyntheticSource, StreamsFramesAt30HzThenEnds) {

@@ -72,7 +72,9 @@ else
   # synchronisation lives in the uninstrumented libopencv_core: TSan then
   # takes the loop body's writes and the caller's later reads for races. One
   # OpenCV thread runs the bodies in the calling thread; our own threads are
-  # untouched.
+  # untouched. Debian's OpenCV runs that pool on oneTBB, which ignores
+  # OPENCV_FOR_THREADS_NUM: tests/tsan_opencv_threads.cpp, preloaded below,
+  # applies it with cv::setNumThreads before main.
   export OPENCV_FOR_THREADS_NUM=1
 fi
 
@@ -122,6 +124,15 @@ if [[ $do_build == 1 ]]; then
   nice -n 19 cmake --build "$build_dir" -j "$jobs" "${targets[@]}" >"$build_dir/build.log" 2>&1 ||
     { tail -80 "$build_dir/build.log"; exit 1; }
   log "built in $(($(date +%s) - start)) s"
+fi
+
+if [[ $mode == thread ]]; then
+  # Without sanitizers: it is preloaded into uninstrumented programs too.
+  opencv_threads=$build_dir/libtsan_opencv_threads.so
+  # shellcheck disable=SC2046
+  c++ -O1 -shared -fPIC $(pkg-config --cflags opencv4) "$root/tests/tsan_opencv_threads.cpp" \
+    -lopencv_core -o "$opencv_threads"
+  export LD_PRELOAD=$opencv_threads${LD_PRELOAD:+:$LD_PRELOAD}
 fi
 
 cd "$build_dir"

@@ -301,6 +301,22 @@ inline float bilinear_wrapped(const Level& m, float u, float v) {
   return top + fy * (bottom - top);
 }
 
+// A box standing on its base, turned by yaw_deg about the vertical; bit f of
+// `hidden` hides face f (index 2 * axis + positive side).
+TexturedBox upright_box(const Eigen::Vector3d& centre, const Eigen::Vector3d& half, double yaw_deg,
+                        double texel_m, int hidden, bool inside) {
+  TexturedBox box;
+  box.T_world_box = Pose::Identity();
+  box.T_world_box.translation() = centre;
+  box.T_world_box.linear() =
+      Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  box.half_extents_m = half;
+  box.inside = inside;
+  box.texel_m = texel_m;
+  for (int f = 0; f < 6; ++f) box.hidden_faces[f] = (hidden >> f) & 1;
+  return box;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------ textures
@@ -422,16 +438,8 @@ SyntheticScene SyntheticScene::make_room(uint64_t seed) {
   constexpr int kBottom = 1 << 4;
   auto add = [&](const Eigen::Vector3d& centre, const Eigen::Vector3d& half, double yaw_deg,
                  double texel_m, int hidden, bool inside = false) {
-    TexturedBox box;
-    box.T_world_box = Pose::Identity();
-    box.T_world_box.translation() = centre;
-    box.T_world_box.linear() =
-        Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    box.half_extents_m = half;
-    box.inside = inside;
-    box.texel_m = texel_m;
-    for (int f = 0; f < 6; ++f) box.hidden_faces[f] = (hidden >> f) & 1;
-    scene.add_box(box, mix_seed(seed, ++salt));
+    scene.add_box(upright_box(centre, half, yaw_deg, texel_m, hidden, inside),
+                  mix_seed(seed, ++salt));
   };
   using V = Eigen::Vector3d;
   // The room: x in [-2.5, 2.5], y in [-2.0, 2.8], z in [0, 2.6].
@@ -473,16 +481,8 @@ SyntheticScene SyntheticScene::make_mockup(uint64_t seed) {
   constexpr int kBottom = 1 << 4, kTop = 1 << 5;
   auto add = [&](const Eigen::Vector3d& centre, const Eigen::Vector3d& half, double yaw_deg,
                  double texel_m, int hidden, bool inside = false) {
-    TexturedBox box;
-    box.T_world_box = Pose::Identity();
-    box.T_world_box.translation() = centre;
-    box.T_world_box.linear() =
-        Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    box.half_extents_m = half;
-    box.inside = inside;
-    box.texel_m = texel_m;
-    for (int f = 0; f < 6; ++f) box.hidden_faces[f] = (hidden >> f) & 1;
-    scene.add_box(box, mix_seed(world_seed, ++salt));
+    scene.add_box(upright_box(centre, half, yaw_deg, texel_m, hidden, inside),
+                  mix_seed(world_seed, ++salt));
   };
   using V = Eigen::Vector3d;
   // Parts of a piece of furniture placed at (x, y) turned by yaw: offsets in

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/sources/synthetic_source.hpp"
+#include "tests/unit/sources/frame_suitability.hpp"
 
 namespace rgbd {
 namespace {
@@ -414,23 +415,8 @@ TEST(WalkingSource, FramesSuitVisualOdometry) {
               .count();
       ++rendered;
       ASSERT_TRUE(frame.ok());
-      cv::Mat gray;
-      cv::cvtColor(frame->color, gray, cv::COLOR_BGR2GRAY);
-      std::vector<cv::KeyPoint> keypoints;
-      orb->detect(gray, keypoints);
-      EXPECT_GE(keypoints.size(), 300u) << scene << " frame " << index;
-      int cells[4][4] = {};
-      for (const cv::KeyPoint& k : keypoints)
-        cells[static_cast<int>(k.pt.y) * 4 / gray.rows][static_cast<int>(k.pt.x) * 4 / gray.cols]++;
-      int occupied = 0;
-      for (auto& row : cells)
-        for (int c : row) occupied += c >= 5;
-      EXPECT_GE(occupied, 10) << scene << " frame " << index << ": keypoints not spread";
-      const int valid = cv::countNonZero(frame->depth);
-      EXPECT_GE(valid, 0.95 * frame->depth.total()) << scene << " frame " << index;
-      cv::Mat in_range;
-      cv::inRange(frame->depth, 0.4 * 5000, 4.5 * 5000, in_range);
-      EXPECT_GE(cv::countNonZero(in_range), 0.99 * valid) << scene << " frame " << index;
+      test::expect_suits_visual_odometry(*orb, *frame, scene + " frame " + std::to_string(index),
+                                         0.95, 0.4);
     }
     std::printf("%s: %.1f ms per 640x480 frame (no blur)\n", scene.c_str(), render_ms / rendered);
   }

@@ -7,7 +7,8 @@
 #   -DRGBD_SANITIZE=address,undefined  ASan + UBSan (GCC or clang); tests/run_sanitized.sh address
 #   -DRGBD_SANITIZE=thread             TSan (GCC or clang); tests/run_sanitized.sh thread
 #   -DRGBD_FUZZ=ON                     clang only: libFuzzer targets in tests/fuzz/ (ASan + UBSan);
-#                                      tests/fuzz/run_fuzzers.sh
+#                                      tests/fuzz/run_fuzzers.sh. The tests build in it too
+#                                      (tests/run_sanitized.sh address --ci: both, one build)
 #
 # UBSan does not recover (-fno-sanitize-recover=undefined): undefined
 # behaviour aborts the process, so a test that hits it fails.

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up the machine (missing packages only), checks formatting, builds with
 # warnings as errors, builds the agent-only configuration, runs every test,
-# then the unit tests of the parsers of outside bytes under ASan + UBSan.
+# then, in one clang build under ASan + UBSan, the unit tests of the parsers
+# of outside bytes and a few seconds of each libFuzzer target.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -24,7 +25,8 @@ echo "run_tests: tests"
 ctest --test-dir "$root/build" --output-on-failure -j "$(nproc)" --timeout 600
 
 # The whole suite under the sanitizers is tests/run_sanitized.sh (address,
-# thread); here only the unit tests of what takes bytes from outside, which
-# fits the CI's time.
-echo "run_tests: AddressSanitizer + UndefinedBehaviorSanitizer (the parsers of outside bytes)"
-bash tests/run_sanitized.sh address --ci --build "$root/build-asan" --jobs "$(nproc)"
+# thread), long fuzzing tests/fuzz/run_fuzzers.sh; here only the unit tests
+# of what takes bytes from outside and 5 s of each fuzz target, from one
+# build (clang, RGBD_FUZZ=ON), which fits the CI's time.
+echo "run_tests: ASan + UBSan (clang): unit tests of the parsers of outside bytes, then each fuzz target"
+bash tests/run_sanitized.sh address --ci --build "$root/build-ci-san" --jobs "$(nproc)"

@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
 # Builds the project with sanitizers (cmake/Sanitizers.cmake) and runs the tests.
 #
-#   tests/run_sanitized.sh [address|thread] [--ci] [--build DIR] [--jobs N] [--no-build] [-- CTEST_ARGS...]
+#   tests/run_sanitized.sh [address|thread] [--ci] [--build DIR] [--jobs N] [--no-build]
+#                          [--fuzz-seconds N] [-- CTEST_ARGS...]
 #
 # address (default): GCC, RGBD_SANITIZE=address,undefined into build-asan/,
 #   then the whole ctest suite. Leak checking is on (LSan); UBSan aborts on
 #   the first report, so undefined behaviour fails the test.
-# address --ci: the CI step (deploy/run_tests.sh): only the unit tests of
-#   the code that takes bytes from outside and of the map core (CI_TARGETS
-#   below), so that it fits the CI's time budget; the full suite stays a
-#   manual run.
+# address --ci: the CI step (deploy/run_tests.sh), sized to the CI's time
+#   budget: ONE clang build at -O1 with RGBD_FUZZ=ON (ASan + UBSan and
+#   libFuzzer's coverage instrumentation on every target) into build-ci-san/,
+#   holding the unit tests of the code that takes bytes from outside
+#   (CI_TARGETS below) and the libFuzzer targets (tests/fuzz), which share
+#   most of their libraries; runs those unit tests, then each fuzz target
+#   for --fuzz-seconds (default 5) with tests/fuzz/run_fuzzers.sh --no-build
+#   (--jobs targets at once). The full suite and longer fuzzing stay manual
+#   runs.
 # thread: GCC, RGBD_SANITIZE=thread into build-tsan/, then the tests whose
 #   code runs on several threads (see THREAD_SUITES below). Fast DDS, OpenCV,
 #   Ceres and OctoMap come from Debian uninstrumented; tests/tsan.supp
@@ -17,7 +23,8 @@
 #
 # Builds run under `nice -n 19` with 2 jobs unless --jobs says otherwise.
 # Extra arguments after `--` go to ctest (e.g. -R map_service to run fewer).
-# Exit status: ctest's (non-zero when a test failed or a sanitizer reported).
+# Exit status: non-zero when a test failed, a sanitizer reported or (--ci) a
+# fuzz target found something.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
@@ -26,6 +33,7 @@ build_dir=""
 jobs=2
 do_build=1
 ci=0
+fuzz_seconds=5
 ctest_extra=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -36,13 +44,24 @@ while [[ $# -gt 0 ]]; do
     --no-build) do_build=0 ;;
     --ci) ci=1 ;;
     --) shift; ctest_extra=("$@"); break ;;
-    -h | --help) sed -n '2,17p' "$0"; exit 0 ;;
+    --fuzz-seconds) fuzz_seconds=$2; shift ;;
+    -h | --help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "run_sanitized: unknown argument '$1'" >&2; exit 2 ;;
   esac
   shift
 done
 
-if [[ $mode == address ]]; then
+# libFuzzer takes -max_total_time=0 for "no limit".
+[[ $fuzz_seconds =~ ^[1-9][0-9]*$ ]] || { echo "run_sanitized: --fuzz-seconds wants a positive number" >&2; exit 2; }
+if [[ $mode == thread && $ci == 1 ]]; then
+  echo "run_sanitized: --ci is the address step only" >&2
+  exit 2
+elif [[ $mode == address && $ci == 1 ]]; then
+  sanitize="address,undefined"
+  # Its own folder: a clang fuzzing build, whose cache must not meet the
+  # GCC one of build-asan/.
+  build_dir=${build_dir:-$root/build-ci-san}
+elif [[ $mode == address ]]; then
   sanitize="address,undefined"
   build_dir=${build_dir:-$root/build-asan}
 else
@@ -101,7 +120,8 @@ THREAD_TARGETS="map_core_test map_concurrency_test map_service_test voxel_delta_
 # The CI step's subset (address --ci): the unit tests of what takes bytes
 # from outside (decoders, DDS messages, recording files, TUM and config
 # parsing, map updates), built at -O1, which fits the CI's time (the map
-# core's tests doubled it: 637 s of build).
+# core's tests doubled it: 637 s of build). The map core itself is built
+# for the fuzz targets of map requests and resume states.
 CI_TARGETS="codecs_test common_test wire_messages_test recording_test voxel_mirror_test
   test_tum_folder"
 
@@ -109,18 +129,26 @@ if [[ $do_build == 1 ]]; then
   mkdir -p "$build_dir"
   start=$(date +%s)
   log "configure $build_dir"
-  optimize=()
-  [[ $ci == 1 ]] && optimize=(-DCMAKE_CXX_FLAGS_RELEASE=-O1)
-  nice -n 19 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DRGBD_SANITIZE="$sanitize" "${optimize[@]}" \
+  extra=()
+  # --ci: clang for libFuzzer (RGBD_FUZZ needs it). Its coverage
+  # instrumentation reaches the tests' code too, harmlessly: outside a fuzz
+  # target the hooks are the ASan runtime's weak no-ops. -O1 (as the GCC step
+  # had): a shorter sanitized build than -O3; it also drops -DNDEBUG, so
+  # assertions are checked.
+  [[ $ci == 1 ]] && extra=(-DCMAKE_CXX_COMPILER=clang++ -DRGBD_FUZZ=ON -DCMAKE_CXX_FLAGS_RELEASE=-O1)
+  nice -n 19 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DRGBD_SANITIZE="$sanitize" "${extra[@]}" \
     -DRGBD_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >"$build_dir/configure.log" 2>&1 ||
     { cat "$build_dir/configure.log"; exit 1; }
   targets=()
   # thread: only what the threaded tests run (THREAD_TARGETS), not the whole project.
   # shellcheck disable=SC2206
   [[ $mode == thread ]] && targets=(--target $THREAD_TARGETS)
+  # --ci: the fuzz targets first, as one goal (make builds one goal after the
+  # other, each in parallel), which builds nearly every library the unit
+  # tests need too; then the tests.
   # shellcheck disable=SC2206
-  [[ $ci == 1 ]] && targets=(--target $CI_TARGETS)
-  log "build (-j$jobs${targets:+, $( ((ci)) && echo "CI subset" || echo "threaded tests only")})"
+  [[ $ci == 1 ]] && targets=(--target fuzz_targets $CI_TARGETS)
+  log "build (-j$jobs${targets:+, $( ((ci)) && echo "CI subset and fuzz targets" || echo "threaded tests only")})"
   nice -n 19 cmake --build "$build_dir" -j "$jobs" "${targets[@]}" >"$build_dir/build.log" 2>&1 ||
     { tail -80 "$build_dir/build.log"; exit 1; }
   log "built in $(($(date +%s) - start)) s"
@@ -145,6 +173,19 @@ if [[ $mode == address && $ci == 1 ]]; then
   # Script tests (systemd units, security) need the whole build: the labels
   # keep to the unit tests.
   nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -L '^(unit|wire|agent|map)$' -E '_NOT_BUILT$' "${ctest_extra[@]}" || status=$?
+  log "ctest took $(($(date +%s) - start)) s, status $status"
+  # Every fuzz target for a few seconds: a smoke test of the targets and of
+  # the parsers behind them (longer runs: tests/fuzz/run_fuzzers.sh), as
+  # many at once as there are build jobs (libFuzzer uses one core). It sets
+  # its own ASan/UBSan options; LSAN_OPTIONS is dropped so that it runs as
+  # it does by hand (lsan.supp is for the tests' OpenNI2 processes).
+  start=$(date +%s)
+  fuzz_status=0
+  env -u LSAN_OPTIONS bash "$root/tests/fuzz/run_fuzzers.sh" --build "$build_dir" --no-build \
+    --seconds "$fuzz_seconds" --parallel "$jobs" || fuzz_status=$?
+  log "fuzzing took $(($(date +%s) - start)) s, status $fuzz_status"
+  [[ $status == 0 ]] && status=$fuzz_status
+  exit "$status"
 elif [[ $mode == address ]]; then
   log "ctest (all tests)"
   nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 "${ctest_extra[@]}" || status=$?

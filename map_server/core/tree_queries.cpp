@@ -106,14 +106,17 @@ Result<RayAnswer> cast_ray(const octomap::OcTree& tree, const MapConfig::Limits&
                            const RayQuery& query) {
   using R = Result<RayAnswer>;
   if (!finite(query.origin)) return R::failure("ray query: origin is not finite");
-  if (!finite(query.direction) || !(query.direction.norm() > 1e-9))
+  // stableNorm: the plain norm of a huge finite direction overflows to
+  // infinity, and dividing by it would hand OctoMap a zero direction.
+  const double direction_length = finite(query.direction) ? query.direction.stableNorm() : 0.0;
+  if (!(direction_length > 1e-9))
     return R::failure("ray query: direction must be finite and non-zero");
   if (!(std::isfinite(query.max_range_m) && query.max_range_m > 0.0))
     return R::failure("ray query: max_range_m must be finite and > 0");
   if (query.max_range_m > limits.max_ray_range_m)
     return R::failure("ray query: max_range_m " + num(query.max_range_m) +
                       " exceeds the limit of " + num(limits.max_ray_range_m));
-  const Eigen::Vector3d direction = query.direction.normalized();
+  const Eigen::Vector3d direction = query.direction / direction_length;
   // castRay walks one voxel past max range; keeping that inside the extent
   // avoids OctoMap's out-of-bounds warnings and aborts.
   const Eigen::Vector3d far_end =

@@ -36,6 +36,18 @@ TEST(MapQueries, RayAlongTheOpticalAxisHitsTheSurfaceAtItsDepth) {
   EXPECT_NEAR(hit->distance_m, range, 0.1);
   EXPECT_EQ(hit->version.map_version, 4u);
 
+  // Only the direction's orientation counts: a huge but finite one (its
+  // plain norm overflows to infinity, found by fuzz_map_request) and a tiny
+  // one give the same answer.
+  for (const double scale : {1e300, 1e-6}) {
+    RayQuery scaled = q;
+    scaled.direction *= scale;
+    auto same = desk_map().cast_ray(scaled);
+    ASSERT_TRUE(same.ok()) << "scale " << scale << ": " << same.error();
+    EXPECT_EQ(same->outcome, RayOutcome::kHit) << "scale " << scale;
+    EXPECT_NEAR(same->distance_m, hit->distance_m, 1e-9) << "scale " << scale;
+  }
+
   // Short of the surface: free all the way.
   q.max_range_m = range - 0.3;
   auto short_ray = desk_map().cast_ray(q);

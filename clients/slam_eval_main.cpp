@@ -56,9 +56,11 @@ int main(int argc, char** argv) {
       "(aligned estimate vs ground truth, top view x-y and side view x-z), ate.svg (ATE per "
       "associated pose over time), rpe.svg (translational and rotational RPE per frame), and "
       "map_matches.svg with --frame-stats");
-  app.add_option("--frame-stats", frame_stats_path,
-                 "per-frame counts from slam_server --frame-stats (CSV): adds map_matches.svg "
-                 "(matched map features and VO inliers per frame)")
+  app.add_option(
+         "--frame-stats", frame_stats_path,
+         "per-frame counts from slam_server --frame-stats (CSV): adds map_matches.svg "
+         "(matched map features and VO inliers per frame, and the sharpness per frame when the "
+         "file has it)")
       ->needs(plots);
   app.footer(
       "Exit codes: 0 success, 1 missing or malformed input file, 2 no pose pairs associate, "

@@ -9,6 +9,7 @@ add_library(rgbd_common
   logging.cpp
   map_update.cpp
   rigid_fit.cpp
+  sharpness.cpp
   timing.cpp
   tum_io.cpp
 )

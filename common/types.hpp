@@ -19,6 +19,7 @@ struct RgbdFrame {
   cv::Mat color;                          // CV_8UC3, BGR, registered with depth
   cv::Mat depth;                          // CV_16UC1 raw sensor units, 0 = no measurement
   double depth_units_per_metre = 5000.0;  // raw depth value of 1 m
+  float sharpness = 0.0f;                 // focus score (common/sharpness.hpp); 0 = not computed
 };
 
 // A camera pose at a time, in the TUM convention (camera in world).

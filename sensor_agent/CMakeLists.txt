@@ -8,10 +8,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/recording/CMakeLists.txt)
   add_subdirectory(recording)
 endif()
 
-# rgbd_agent: the robot-only parts (OpenNI2 device and .oni file source, sharpness score).
+# rgbd_agent: the robot-only parts (OpenNI2 device and .oni file source).
 add_library(rgbd_agent
   openni2_source.cpp
-  sharpness.cpp
 )
 target_include_directories(rgbd_agent PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_agent PUBLIC rgbd_sources rgbd_common

@@ -5,11 +5,11 @@
 #include <utility>
 
 #include "common/logging.hpp"
+#include "common/sharpness.hpp"
 #include "common/sources/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "sensor_agent/openni2_source.hpp"
 #include "sensor_agent/recording/recording.hpp"
-#include "sensor_agent/sharpness.hpp"
 
 namespace rgbd::agent {
 
@@ -60,10 +60,9 @@ class EncodingProducer : public FrameProducer {
     }
     if (item.kind == SourceItem::Kind::kEnd) return ProducedItem{};
     if (item.kind == SourceItem::Kind::kBadFrame) return bad_item(std::move(item.error));
-    float sharpness = 0.0f;
     {
       ScopedTimer timer(timings, "sharpness");
-      sharpness = sharpness_score(item.frame.color);
+      item.frame.sharpness = sharpness_score(item.frame.color);
     }
     Result<codec::EncodedFrame> encoded = [&] {
       ScopedTimer timer(timings, "encode");
@@ -73,7 +72,6 @@ class EncodingProducer : public FrameProducer {
     ProducedItem out;
     out.kind = ProducedItem::Kind::kFrame;
     out.frame = std::move(encoded.value());
-    out.frame.sharpness = sharpness;
     return out;
   }
 

@@ -97,7 +97,7 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
       stderr,
       "frames %llu (bad, skipped: %llu): tracking %llu, vo-only %llu, map-only %llu, "
       "lost %llu, vo failures %llu, relocalized %llu; keyframes %llu (refused %llu, revisits "
-      "instead %llu)\n",
+      "instead %llu, deferred as blurred %llu, loops closed %llu); blurred frames %llu\n",
       static_cast<unsigned long long>(c.frames), static_cast<unsigned long long>(bad_frames),
       static_cast<unsigned long long>(c.tracking), static_cast<unsigned long long>(c.vo_only),
       static_cast<unsigned long long>(c.map_only), static_cast<unsigned long long>(c.lost),
@@ -105,7 +105,9 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
       static_cast<unsigned long long>(c.relocalizations),
       static_cast<unsigned long long>(c.keyframes),
       static_cast<unsigned long long>(c.rejected_keyframes),
-      static_cast<unsigned long long>(c.revisits));
+      static_cast<unsigned long long>(c.revisits),
+      static_cast<unsigned long long>(c.deferred_keyframes),
+      static_cast<unsigned long long>(c.loop_closures), static_cast<unsigned long long>(c.blurred));
   std::fprintf(stderr,
                "throughput: %.1f frames/s (front-end loop %.2f s, with final solve %.2f s)\n",
                c.frames / front_s, front_s, total_s);
@@ -128,7 +130,9 @@ int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeli
       rgbd::get_logger("slam_server")->warn("{}", written.error());
   }
   if (!options.frame_stats.empty()) {
-    std::string csv = "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe\n";
+    std::string csv =
+        "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe,sharpness,"
+        "blurred\n";
     char stamp[32];
     for (const auto& r : pipeline.frame_results()) {
       // Fixed microseconds: TUM stamps are ~1e9 s, %g would drop the fraction.
@@ -136,7 +140,10 @@ int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeli
       csv += std::to_string(r.sequence) + "," + stamp + "," + rgbd::slam::to_string(r.status) +
              "," + std::to_string(r.tracks) + "," + std::to_string(r.vo_inliers) + "," +
              std::to_string(r.map_matches) + "," + std::to_string(r.guided_matches) + "," +
-             (r.is_keyframe ? "1" : "0") + "\n";
+             (r.is_keyframe ? "1" : "0") + ",";
+      char sharpness[32];
+      std::snprintf(sharpness, sizeof(sharpness), "%.1f", r.sharpness);
+      csv += std::string(sharpness) + "," + (r.blurred ? "1" : "0") + "\n";
     }
     if (auto written = rgbd::write_file_atomically(options.frame_stats, csv); !written)
       rgbd::get_logger("slam_server")->warn("{}", written.error());
@@ -221,7 +228,8 @@ int main(int argc, char** argv) {
                  "also write the front-end's poses as estimated at the time (diagnosis)");
   app.add_option("--frame-stats", options.frame_stats,
                  "also write per-frame front-end counts as CSV (seq,stamp_s,status,tracks,"
-                 "vo_inliers,map_matches,guided_matches,keyframe), for slam_eval --frame-stats");
+                 "vo_inliers,map_matches,guided_matches,keyframe,sharpness,blurred), for slam_eval "
+                 "--frame-stats");
   app.add_option("--max-frames", options.max_frames, "stop after this many frames (0: all)");
   app.add_option("--synthetic-frames", options.synthetic_frames,
                  "frames of the synthetic scene without --dataset")

@@ -89,22 +89,24 @@ Result<std::vector<FrameStatsRow>> parse_frame_stats(const std::string& text,
   std::string line;
   size_t line_number = 0;
   bool header_seen = false;
+  size_t fields = 0;
   while (std::getline(in, line)) {
     ++line_number;
     if (!line.empty() && line.back() == '\r') line.pop_back();  // files edited on Windows
     if (line.empty()) continue;
     const std::string where = origin + ":" + std::to_string(line_number) + ": ";
     if (!header_seen) {
-      if (line != kFrameStatsHeader)
+      if (line != kFrameStatsHeader && line != kFrameStatsHeaderWithoutSharpness)
         return R::failure(where + "expected the header '" + std::string(kFrameStatsHeader) +
                           "' (slam_server --frame-stats), got '" + line + "'");
       header_seen = true;
+      fields = line == kFrameStatsHeader ? 10 : 8;
       continue;
     }
     const std::vector<std::string> f = split(line, ',');
-    if (f.size() != 8)
-      return R::failure(where + "expected 8 comma-separated fields, got " +
-                        std::to_string(f.size()));
+    if (f.size() != fields)
+      return R::failure(where + "expected " + std::to_string(fields) +
+                        " comma-separated fields, got " + std::to_string(f.size()));
     FrameStatsRow row;
     long long seq = 0, tracks = 0, inliers = 0, map = 0, guided = 0, keyframe = 0;
     constexpr long long kMaxCount = std::numeric_limits<int>::max();
@@ -124,6 +126,15 @@ Result<std::vector<FrameStatsRow>> parse_frame_stats(const std::string& text,
     row.map_matches = static_cast<int>(map);
     row.guided_matches = static_cast<int>(guided);
     row.keyframe = keyframe == 1;
+    if (fields == 10) {
+      long long blurred = 0;
+      if (!parse_double(f[8], &row.sharpness) || !(row.sharpness >= 0.0))
+        return R::failure(where + "bad sharpness '" + f[8] + "'");
+      if (!parse_int(f[9], 0, 1, &blurred))
+        return R::failure(where + "blurred must be 0 or 1, got '" + f[9] + "'");
+      row.has_sharpness = true;
+      row.blurred = blurred == 1;
+    }
     rows.push_back(std::move(row));
   }
   if (!header_seen) return R::failure(origin + ": empty, expected the frame-stats header");
@@ -244,6 +255,25 @@ Figure frame_stats_figure(const std::vector<FrameStatsRow>& rows, int64_t origin
   }
   panel.series = {std::move(map), std::move(inliers)};
   figure.panels.push_back(std::move(panel));
+  // The focus score the blur gate judges (paper section 4: blur from the
+  // gait is what makes the map matches drop).
+  if (std::all_of(rows.begin(), rows.end(),
+                  [](const FrameStatsRow& r) { return r.has_sharpness; })) {
+    size_t blurred = 0;
+    PlotPanel focus;
+    focus.x_label = "time [s]";
+    focus.y_label = "sharpness";
+    focus.y_from_zero = true;
+    PlotSeries sharpness = series("sharpness", kEstimateColor);
+    for (const FrameStatsRow& row : rows) {
+      blurred += row.blurred ? 1 : 0;
+      sharpness.x.push_back(row.stamp_s - origin_s);
+      sharpness.y.push_back(row.sharpness);
+    }
+    focus.title = "sharpness per frame (" + std::to_string(blurred) + " frames blurred)";
+    focus.series = {std::move(sharpness)};
+    figure.panels.push_back(std::move(focus));
+  }
   return figure;
 }
 

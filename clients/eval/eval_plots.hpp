@@ -23,9 +23,15 @@ struct FrameStatsRow {
   int map_matches = 0;
   int guided_matches = 0;
   bool keyframe = false;
+  bool has_sharpness = false;  // files before the blur gate have no sharpness columns
+  double sharpness = 0.0;
+  bool blurred = false;
 };
 
 inline constexpr const char* kFrameStatsHeader =
+    "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe,sharpness,blurred";
+// The header of files written before the blur gate (still read).
+inline constexpr const char* kFrameStatsHeaderWithoutSharpness =
     "seq,stamp_s,status,tracks,vo_inliers,map_matches,guided_matches,keyframe";
 
 // Parses --frame-stats CSV text: the header line, then one row per frame.

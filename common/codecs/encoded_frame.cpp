@@ -19,6 +19,7 @@ Result<EncodedFrame> encode_frame(const RgbdFrame& frame, const CameraIntrinsics
   out.sequence = frame.sequence;
   out.stamp_ns = frame.stamp_ns;
   out.depth_stamp_ns = frame.depth_stamp_ns;
+  out.sharpness = frame.sharpness;
   out.camera_id = camera_id;
   out.camera = camera;
   out.camera.depth_units_per_metre = frame.depth_units_per_metre;
@@ -45,6 +46,7 @@ Result<RgbdFrame> decode_frame(const EncodedFrame& encoded, DecodeFailure* failu
   frame.sequence = encoded.sequence;
   frame.stamp_ns = encoded.stamp_ns;
   frame.depth_stamp_ns = encoded.depth_stamp_ns;
+  frame.sharpness = encoded.sharpness;
   frame.depth_units_per_metre = encoded.camera.depth_units_per_metre;
   auto color = decode_color(encoded.color.data(), encoded.color.size(), encoded.color_codec,
                             encoded.camera.width, encoded.camera.height);

@@ -67,6 +67,26 @@ relocalization:                # lost: ORB descriptors against the whole map, RA
   min_inliers: 20
   inlier_distance_m: 0.04
 
+blur_gating:                   # blurred frames (walking robot's vibration) are tracked, never keyframes
+  enabled: true
+  min_relative_sharpness: 0.5  # blurred: below this share of the sharpest of the last window_frames
+  window_frames: 30
+  max_deferred_frames: 30      # a keyframe waits at most this many frames for a sharp one
+
+loop_closure:                  # by appearance: bag of binary words over ORB, RANSAC, loop edge
+  enabled: true
+  vocabulary_words: 500        # trained online on the first keyframes' descriptors
+  training_keyframes: 10
+  min_keyframe_gap: 20         # candidates at least this many keyframes older
+  min_score: 0.05              # bag-of-words similarity
+  candidates: 3                # verified, best first
+  max_covisibility: 0.3        # a candidate already tracked this much is connected, not a loop
+  max_hamming: 50              # verification: descriptors against the candidate's features, RANSAC
+  ratio: 0.8
+  hypotheses: 1000
+  min_inliers: 40
+  inlier_distance_m: 0.04
+
 backend:
   threaded: true               # solve in the back-end thread (false: inside the front-end call)
   final_iterations: 100

@@ -11,6 +11,7 @@ set(RGBD_SLAM_BACKEND_SOURCES
 set(RGBD_SLAM_FRONTEND_SOURCES
   feature_map.cpp
   frontend.cpp
+  place_recognition.cpp
   pose_refinement.cpp
   rigid_estimation.cpp
   slam_config.cpp

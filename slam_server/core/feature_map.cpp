@@ -121,22 +121,30 @@ std::vector<GuidedMatch> FeatureMap::match_guided(const Pose& T_world_cam,
   return matches;
 }
 
-std::vector<GuidedMatch> FeatureMap::match_by_descriptor(const FrameKeypoints& keypoints,
-                                                         int max_hamming, double ratio) const {
+std::vector<GuidedMatch> FeatureMap::match_by_descriptor(
+    const FrameKeypoints& keypoints, int max_hamming, double ratio,
+    const std::vector<FeatureId>* among) const {
   std::vector<int> query_rows;
   for (size_t i = 0; i < keypoints.has_depth.size(); ++i)
     if (keypoints.has_depth[i]) query_rows.push_back(static_cast<int>(i));
-  if (query_rows.empty() || features_.size() < 2) return {};
+  std::vector<const MapFeature*> candidates;
+  if (among) {
+    for (FeatureId id : *among)
+      if (const MapFeature* f = find(id)) candidates.push_back(f);
+  } else {
+    for (const auto& [id, feature] : features_) candidates.push_back(&feature);
+  }
+  if (query_rows.empty() || candidates.size() < 2) return {};
   cv::Mat query(static_cast<int>(query_rows.size()), keypoints.descriptors.cols,
                 keypoints.descriptors.type());
   for (size_t r = 0; r < query_rows.size(); ++r)
     keypoints.descriptors.row(query_rows[r]).copyTo(query.row(static_cast<int>(r)));
   std::vector<FeatureId> ids;
-  ids.reserve(features_.size());
-  cv::Mat train(static_cast<int>(features_.size()), query.cols, query.type());
-  for (const auto& [id, feature] : features_) {
-    feature.descriptor.copyTo(train.row(static_cast<int>(ids.size())));
-    ids.push_back(id);
+  ids.reserve(candidates.size());
+  cv::Mat train(static_cast<int>(candidates.size()), query.cols, query.type());
+  for (const MapFeature* feature : candidates) {
+    feature->descriptor.copyTo(train.row(static_cast<int>(ids.size())));
+    ids.push_back(feature->id);
   }
   std::vector<std::vector<cv::DMatch>> knn;
   cv::BFMatcher(cv::NORM_HAMMING).knnMatch(query, train, knn, 2);

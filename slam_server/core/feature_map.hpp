@@ -69,10 +69,12 @@ class FeatureMap {
                                         const std::unordered_set<FeatureId>& skip,
                                         const GuidedMatchingConfig& config) const;
 
-  // Without a pose: every keypoint with depth against every feature by
-  // descriptor alone (nearest two, ratio test); one match per feature.
+  // Without a pose: every keypoint with depth against every feature (or
+  // those of `among` still in the map) by descriptor alone (nearest two,
+  // ratio test); one match per feature.
   std::vector<GuidedMatch> match_by_descriptor(const FrameKeypoints& keypoints, int max_hamming,
-                                               double ratio) const;
+                                               double ratio,
+                                               const std::vector<FeatureId>* among = nullptr) const;
 
  private:
   std::unordered_map<FeatureId, MapFeature> features_;

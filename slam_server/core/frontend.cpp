@@ -7,6 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "common/sharpness.hpp"
+
 namespace rgbd::slam {
 
 const char* to_string(TrackingStatus status) {
@@ -131,6 +133,7 @@ void Frontend::apply_snapshot(const MapSnapshot& snapshot) {
   auto it = T_world_kf_.find(last_keyframe_);
   if (initialized_ && it != T_world_kf_.end())
     T_world_previous_ = orthonormalized(it->second * T_kf_previous_);
+  if (unsolved_loop_ && snapshot.T_world_kf.count(*unsolved_loop_)) unsolved_loop_.reset();
   applied_version_ = snapshot.version;
 }
 
@@ -148,6 +151,18 @@ int Frontend::measured_from_last_keyframe() const {
   return still;
 }
 
+bool Frontend::blurred(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result) {
+  const BlurGatingConfig& bc = config_.blur_gating;
+  result.sharpness = frame.sharpness > 0.0f ? frame.sharpness : sharpness_score(gray);
+  if (!bc.enabled) return false;
+  recent_sharpness_.push_back(result.sharpness);
+  while (static_cast<int>(recent_sharpness_.size()) > bc.window_frames)
+    recent_sharpness_.pop_front();
+  const float reference = *std::max_element(recent_sharpness_.begin(), recent_sharpness_.end());
+  result.blurred = result.sharpness < bc.min_relative_sharpness * reference;
+  return result.blurred;
+}
+
 FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bool* made_keyframe) {
   *made_keyframe = false;
   FrameResult result;
@@ -161,6 +176,10 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
     cv::cvtColor(frame.color, gray, cv::COLOR_BGR2GRAY);
     const cv::Size window(config_.tracker.lk_window_px, config_.tracker.lk_window_px);
     cv::buildOpticalFlowPyramid(gray, pyramid, window, config_.tracker.lk_levels, true);
+  }
+  {
+    ScopedTimer timer(timings_, "frontend.sharpness");
+    blurred(frame, gray, result);
   }
 
   T_color_depth_ = depth_to_color_motion(frame);
@@ -250,7 +269,25 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
        frames_since_keyframe_ >= static_cast<uint64_t>(kc.max_frames_between));
 
   const Pose T_world_previous_old = T_world_previous_;
-  if (need_keyframe) {
+  // A blurred frame does not become a keyframe; the next sharp one will
+  // (or, after max_deferred_frames, whichever comes).
+  const bool defer =
+      need_keyframe && result.blurred && deferred_frames_ < config_.blur_gating.max_deferred_frames;
+  deferred_frames_ = defer ? deferred_frames_ + 1 : 0;
+  if (defer) {
+    result.keyframe_deferred = true;
+    // Too few tracks to carry VO to that frame: top them up, with map
+    // features found by guided matching first (they keep the pose tied to
+    // the map), then fresh keypoints; the map itself is left alone.
+    if (static_cast<int>(tracks_.size()) < config_.tracker.min_tracks) {
+      ScopedTimer timer(timings_, "frontend.keyframe");
+      KeyframeKeypoints keypoints = detect_keypoints(frame, gray);
+      match_untracked_features(keypoints, result);
+      result.T_world_cam = orthonormalized(result.T_world_cam);
+      add_vo_tracks(keypoints);
+    }
+  }
+  if (need_keyframe && !defer) {
     ScopedTimer timer(timings_, "frontend.keyframe");
     // VO-only tracks give way to keypoints that can become map features.
     std::vector<bool> vo_only(tracks_.size());
@@ -264,13 +301,15 @@ FrameResult Frontend::process(const RgbdFrame& frame, KeyframeUpdate* update, bo
     if (const auto revisited = revisited_keyframe(result.T_world_cam)) {
       revisit_keyframe(*revisited, keypoints, result);
     } else {
-      make_keyframe(frame, keypoints, result, update);
+      make_keyframe(frame, std::move(keypoints), result, update);
       *made_keyframe = true;
     }
   } else {
     result.reference_keyframe = last_keyframe_;
-    result.T_kf_cam = T_kf_cam;
-    T_kf_previous_ = T_kf_cam;
+    // A deferred keyframe's guided matching may have refined the pose.
+    result.T_kf_cam =
+        defer ? orthonormalized(kf_it->second.inverse() * result.T_world_cam) : T_kf_cam;
+    T_kf_previous_ = result.T_kf_cam;
     T_world_previous_ = result.T_world_cam;
   }
   T_previous_motion_ = T_world_previous_old.inverse() * result.T_world_cam;
@@ -554,34 +593,103 @@ void Frontend::revisit_keyframe(KeyframeId id, const KeyframeKeypoints& keypoint
   frames_since_keyframe_ = 0;
 }
 
-std::optional<Pose> Frontend::relocalize(const KeyframeKeypoints& keypoints, std::string* why) {
-  const RelocalizationConfig& rc = config_.relocalization;
+Result<Frontend::DescriptorPose> Frontend::descriptor_pose(const FrameKeypoints& keypoints,
+                                                           const std::vector<FeatureId>* among,
+                                                           const DescriptorPoseConfig& config) {
+  using R = Result<DescriptorPose>;
   const std::vector<GuidedMatch> matches =
-      map_.match_by_descriptor(keypoints.prepared, rc.max_hamming, rc.ratio);
-  if (static_cast<int>(matches.size()) < rc.min_inliers) {
-    *why = "relocalization: " + std::to_string(matches.size()) + " descriptor matches of " +
-           std::to_string(keypoints.keypoints.size()) + " keypoints against " +
-           std::to_string(map_.size()) + " map features";
-    return std::nullopt;
-  }
+      map_.match_by_descriptor(keypoints, config.max_hamming, config.ratio, among);
+  if (static_cast<int>(matches.size()) < config.min_inliers)
+    return R::failure(std::to_string(matches.size()) + " descriptor matches of " +
+                      std::to_string(keypoints.descriptors.rows) + " keypoints against " +
+                      std::to_string(among ? among->size() : map_.size()) + " map features");
   Points3 p_world, p_cam;
   for (const GuidedMatch& m : matches) {
     p_world.push_back(map_.find(m.feature)->p_world);
-    p_cam.push_back(keypoints.prepared.p_cam[m.keypoint]);
+    p_cam.push_back(keypoints.p_cam[m.keypoint]);
   }
   RansacConfig ransac = config_.ransac;
-  ransac.hypotheses = rc.hypotheses;
-  ransac.min_inliers = rc.min_inliers;
+  ransac.hypotheses = config.hypotheses;
+  ransac.min_inliers = config.min_inliers;
   ransac.min_inlier_ratio = 0.0;
-  ransac.inlier_distance_m = rc.inlier_distance_m;
+  ransac.inlier_distance_m = config.inlier_distance_m;
   auto consensus = estimate_rigid_ransac(p_world, p_cam, ransac, rng_);
-  if (!consensus) {
-    *why = "relocalization: " + consensus.error();
-    return std::nullopt;
+  if (!consensus)
+    return R::failure(consensus.error() + " (" + std::to_string(matches.size()) +
+                      " descriptor matches)");
+  DescriptorPose pose;
+  pose.T_world_cam = orthonormalized(consensus->T_dst_src.inverse());
+  for (int i : consensus->inliers) pose.inliers.push_back(matches[i]);
+  pose.inlier_rmse_m = consensus->inlier_rmse_m;
+  return pose;
+}
+
+void Frontend::close_loop(KeyframeId id, KeyframeKeypoints& k, FrameResult& result,
+                          KeyframeUpdate* update) {
+  const LoopClosureConfig& lc = config_.loop_closure;
+  ScopedTimer timer(timings_, "frontend.loop");
+  if (vocabulary_.empty()) {
+    // Online vocabulary: the first keyframes' descriptors, then their bags.
+    untrained_.emplace_back(id, k.prepared.descriptors.clone());
+    if (static_cast<int>(untrained_.size()) < lc.training_keyframes) return;
+    std::vector<cv::Mat> images;
+    for (const auto& entry : untrained_) images.push_back(entry.second);
+    vocabulary_ = BinaryVocabulary::train(images, lc.vocabulary_words, config_.seed);
+    for (const auto& [kf, descriptors] : untrained_)
+      places_.add(kf, vocabulary_.transform(descriptors));
+    log_->info("place recognition: {} words trained on {} keyframes", vocabulary_.size(),
+               untrained_.size());
+    untrained_.clear();
+    return;
   }
-  log_->info("relocalized: {} of {} descriptor matches agree", consensus->inliers.size(),
-             matches.size());
-  return consensus->T_dst_src.inverse();
+  BowVector bow = vocabulary_.transform(k.prepared.descriptors);
+  if (!unsolved_loop_ && id >= static_cast<KeyframeId>(lc.min_keyframe_gap)) {
+    const std::unordered_set<FeatureId> tracked = tracked_features();
+    const auto candidates = places_.query(bow, id - static_cast<KeyframeId>(lc.min_keyframe_gap),
+                                          lc.min_score, static_cast<size_t>(lc.candidates));
+    // Keypoints a track or a new feature may still take.
+    FrameKeypoints free = k.prepared;
+    for (size_t i = 0; i < k.keypoints.size(); ++i)
+      if (!k.free[i]) free.has_depth[i] = false;
+    for (const PlaceDatabase::Candidate& candidate : candidates) {
+      const auto features = keyframe_features_.find(candidate.keyframe);
+      if (features == keyframe_features_.end() || features->second.empty()) continue;
+      int seen = 0;
+      for (FeatureId f : features->second) seen += tracked.count(f) ? 1 : 0;
+      if (seen > lc.max_covisibility * features->second.size()) continue;
+      auto loop = descriptor_pose(free, &features->second, lc.verification);
+      if (!loop) {
+        log_->debug("keyframe {}: loop candidate {} (score {:.3f}) refused: {}", id,
+                    candidate.keyframe, candidate.score, loop.error());
+        continue;
+      }
+      const Pose correction = result.T_world_cam.inverse() * loop->T_world_cam;
+      log_->info(
+          "keyframe {}: closes a loop with keyframe {} (score {:.3f}, {} inliers, rmse {:.1f} "
+          "mm); the drift it corrects: {:.1f} mm, {:.2f} deg",
+          id, candidate.keyframe, candidate.score, loop->inliers.size(), loop->inlier_rmse_m * 1e3,
+          correction.translation().norm() * 1e3, rotation_deg(correction));
+      for (const GuidedMatch& m : loop->inliers) {
+        const Eigen::Vector3d& p = k.prepared.p_cam[m.keypoint];
+        update->measurements.push_back(
+            {id, m.feature, p, information_at(k.prepared.px_undistorted[m.keypoint], p.z())});
+        k.free[m.keypoint] = false;
+      }
+      PoseConstraint edge;
+      edge.from = candidate.keyframe;
+      edge.to = id;
+      edge.T_from_to = T_world_kf_.at(candidate.keyframe).inverse() * loop->T_world_cam;
+      auto info = vo_edge_information(static_cast<int>(loop->inliers.size()), loop->inlier_rmse_m);
+      if (info) edge.information = *info;
+      update->pose_constraints.push_back(edge);
+      result.loop_closed = true;
+      result.loop_keyframe = candidate.keyframe;
+      result.loop_inliers = static_cast<int>(loop->inliers.size());
+      unsolved_loop_ = id;
+      break;
+    }
+  }
+  places_.add(id, std::move(bow));
 }
 
 void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result) {
@@ -593,13 +701,14 @@ void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult&
   match_untracked_features(keypoints, result);
   if (result.map_matches == 0 && config_.relocalization.enabled) {
     ScopedTimer timer(timings_, "frontend.relocalize");
-    std::string why;
-    if (const auto T_world_cam = relocalize(keypoints, &why)) {
-      result.T_world_cam = *T_world_cam;
+    if (auto found = descriptor_pose(keypoints.prepared, nullptr, config_.relocalization.search)) {
+      log_->info("frame {}: relocalized, {} descriptor matches agree", frame.sequence,
+                 found->inliers.size());
+      result.T_world_cam = found->T_world_cam;
       match_untracked_features(keypoints, result);
       result.relocalized = result.map_matches > 0;
     } else {
-      log_->debug("frame {}: {}", frame.sequence, why);
+      log_->debug("frame {}: relocalization: {}", frame.sequence, found.error());
     }
   }
   // Fresh keypoints with depth give the next frame's VO something to track,
@@ -613,7 +722,7 @@ void Frontend::recover(const RgbdFrame& frame, const cv::Mat& gray, FrameResult&
   }
 }
 
-void Frontend::make_keyframe(const RgbdFrame& frame, const KeyframeKeypoints& keypoints,
+void Frontend::make_keyframe(const RgbdFrame& frame, KeyframeKeypoints keypoints,
                              FrameResult& result, KeyframeUpdate* update) {
   const KeyframeId id = next_keyframe_id_++;
   *update = KeyframeUpdate{};
@@ -628,6 +737,7 @@ void Frontend::make_keyframe(const RgbdFrame& frame, const KeyframeKeypoints& ke
 
   measure_tracked_features(id, update);
   const int reobserved = static_cast<int>(update->measurements.size());
+  if (config_.loop_closure.enabled) close_loop(id, keypoints, result, update);
   result.new_features = add_new_features(id, kf.T_world_kf, keypoints, update);
 
   // Too few re-observations leave the keyframe weakly tied: add the VO edge.

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <random>
@@ -15,11 +16,13 @@
 
 #include "common/camera.hpp"
 #include "common/logging.hpp"
+#include "common/result.hpp"
 #include "common/timing.hpp"
 #include "common/types.hpp"
 #include "slam_server/core/depth_noise_model.hpp"
 #include "slam_server/core/feature_map.hpp"
 #include "slam_server/core/graph_types.hpp"
+#include "slam_server/core/place_recognition.hpp"
 #include "slam_server/core/pose_refinement.hpp"
 #include "slam_server/core/rigid_estimation.hpp"
 
@@ -71,17 +74,60 @@ struct KeyframeConfig {
   double revisit_min_covisibility = 0.6;
 };
 
-// Finding the map again after VO and guided matching around the last pose
-// both failed: the frame's ORB descriptors against every map feature, then
-// RANSAC on the 3-D pairs (no pose guess), then guided matching at that pose.
-struct RelocalizationConfig {
-  bool enabled = true;
+// A camera pose without a guess: the frame's ORB descriptors against map
+// features (nearest two, ratio test), then RANSAC on the 3-D pairs.
+struct DescriptorPoseConfig {
   int max_hamming = 50;
   double ratio = 0.8;
   // Descriptor pairs are mostly wrong: many hypotheses, no inlier share.
   int hypotheses = 2000;
   int min_inliers = 20;
   double inlier_distance_m = 0.04;
+};
+
+// Finding the map again after VO and guided matching around the last pose
+// both failed: a descriptor pose against every map feature, then guided
+// matching at that pose.
+struct RelocalizationConfig {
+  bool enabled = true;
+  DescriptorPoseConfig search;
+};
+
+// Loop closure by appearance, for the loops guided matching cannot close
+// because the drifted pose guess puts the old features out of its window
+// (paper section 4). Each new keyframe's ORB descriptors become a bag of
+// words; older keyframes that look alike are verified by a descriptor pose
+// against their features; a verified loop adds the keyframe's measurements
+// of those features and a loop pose edge to the back-end graph, whose next
+// solve bends the trajectory and the map onto the loop.
+struct LoopClosureConfig {
+  bool enabled = true;
+  int vocabulary_words = 500;
+  int training_keyframes = 10;  // the vocabulary is trained on the first keyframes' descriptors
+  int min_keyframe_gap = 20;    // candidates are at least this many keyframes older
+  double min_score = 0.05;      // bag-of-words similarity in [0, 1]
+  int candidates = 3;           // best-scoring candidates verified, best first
+  // A candidate the frame already tracks this share of features of is
+  // connected, not a loop.
+  double max_covisibility = 0.3;
+  DescriptorPoseConfig verification{50, 0.8, 1000, 40, 0.04};
+};
+
+// Keyframes only from sharp frames (paper section 4: the tripod gait's
+// vibration blurs frames, and a blurred keyframe anchors displaced features
+// and smeared depth in the map). A blurred frame is still tracked (VO and the
+// map give its pose) but a keyframe it calls for waits for the next sharp one.
+struct BlurGatingConfig {
+  bool enabled = true;
+  // Blurred: sharpness (common/sharpness.hpp: the agent's score, or computed
+  // here when a frame comes without one) below this share of the sharpest of
+  // the last window_frames frames. Relative, so that one setting fits
+  // cameras and scenes whose absolute scores differ by orders of magnitude.
+  double min_relative_sharpness = 0.5;
+  int window_frames = 30;
+  // A keyframe deferred this many frames is made anyway (a long blurred
+  // stretch must not starve the map).
+  int max_deferred_frames = 30;
 };
 
 struct FrontendConfig {
@@ -92,6 +138,8 @@ struct FrontendConfig {
   GuidedMatchingConfig matching;
   KeyframeConfig keyframes;
   RelocalizationConfig relocalization;
+  BlurGatingConfig blur_gating;
+  LoopClosureConfig loop_closure;
   DepthNoiseConfig noise;
   uint32_t seed = 42;
 };
@@ -114,8 +162,14 @@ struct FrameResult {
   KeyframeId reference_keyframe = 0;
   Pose T_kf_cam = Pose::Identity();  // relative to the reference keyframe
   bool is_keyframe = false;
-  bool revisit = false;      // needed a keyframe, attached to an existing one it revisits
-  bool relocalized = false;  // lost, found again by descriptor matching against the whole map
+  bool revisit = false;            // needed a keyframe, attached to an existing one it revisits
+  bool relocalized = false;        // lost, found again by descriptor matching against the whole map
+  float sharpness = 0.0f;          // the frame's focus score
+  bool blurred = false;            // below the blur gate: never a keyframe
+  bool keyframe_deferred = false;  // needed a keyframe, was blurred: waits for a sharp frame
+  bool loop_closed = false;        // the keyframe closed a loop with loop_keyframe
+  KeyframeId loop_keyframe = 0;
+  int loop_inliers = 0;
   int tracks = 0;
   int vo_inliers = 0;
   int map_matches = 0;     // map features re-observed and kept by the refinement
@@ -178,14 +232,25 @@ class Frontend {
   };
 
   // A new keyframe at the frame's pose from its (already guided-matched) keypoints.
-  void make_keyframe(const RgbdFrame& frame, const KeyframeKeypoints& keypoints,
-                     FrameResult& result, KeyframeUpdate* update);
+  void make_keyframe(const RgbdFrame& frame, KeyframeKeypoints keypoints, FrameResult& result,
+                     KeyframeUpdate* update);
   // The existing keyframe the frame revisits (reuse_on_revisit), if any.
   std::optional<KeyframeId> revisited_keyframe(const Pose& T_world_cam) const;
   // Makes `id` the reference keyframe again; free keypoints top up the tracks.
   void revisit_keyframe(KeyframeId id, const KeyframeKeypoints& keypoints, FrameResult& result);
-  // The camera pose from descriptor matches against the whole map, or nullopt.
-  std::optional<Pose> relocalize(const KeyframeKeypoints& keypoints, std::string* why);
+  struct DescriptorPose {
+    Pose T_world_cam = Pose::Identity();
+    std::vector<GuidedMatch> inliers;
+    double inlier_rmse_m = 0.0;
+  };
+  // A descriptor pose against the map features of `among` (all without).
+  Result<DescriptorPose> descriptor_pose(const FrameKeypoints& keypoints,
+                                         const std::vector<FeatureId>* among,
+                                         const DescriptorPoseConfig& config);
+  // Bags the new keyframe's words and, when an older keyframe that looks
+  // alike passes verification, adds the loop's measurements and edge.
+  void close_loop(KeyframeId id, KeyframeKeypoints& keypoints, FrameResult& result,
+                  KeyframeUpdate* update);
   // Fresh keypoints with depth as tracks without a map feature (VO only), up
   // to target_tracks.
   void add_vo_tracks(const KeyframeKeypoints& keypoints);
@@ -202,6 +267,9 @@ class Frontend {
                        KeyframeUpdate* update);
   void refine_against_map(FrameResult& result);
   int measured_from_last_keyframe() const;
+  // Scores the frame (its own score or computed from gray) and says whether
+  // the blur gate holds it back from becoming a keyframe.
+  bool blurred(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result);
   std::unordered_set<FeatureId> tracked_features() const;
 
   FrontendConfig config_;
@@ -228,6 +296,14 @@ class Frontend {
   // Features each keyframe measured or anchored, for revisits.
   std::unordered_map<KeyframeId, std::vector<FeatureId>> keyframe_features_;
   uint64_t frames_since_keyframe_ = 0;
+  BinaryVocabulary vocabulary_;
+  PlaceDatabase places_;
+  std::vector<std::pair<KeyframeId, cv::Mat>>
+      untrained_;  // descriptors until the vocabulary exists
+  // A loop waits for the solve that closes it before the next is looked for.
+  std::optional<KeyframeId> unsolved_loop_;
+  std::deque<float> recent_sharpness_;  // the blur gate's window
+  int deferred_frames_ = 0;             // frames since a keyframe was first deferred
   uint64_t applied_version_ = 0;
 };
 

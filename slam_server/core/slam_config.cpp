@@ -139,9 +139,9 @@ void check(ConfigReader& r, const KeyframeConfig& c) {
             "revisit_min_covisibility", "in [0, 1]");
 }
 
+// A descriptor pose's settings, as keys of the section that uses it.
 template <typename Visitor>
-void fields(Visitor& v, RelocalizationConfig& c) {
-  v.field("enabled", c.enabled);
+void fields(Visitor& v, DescriptorPoseConfig& c) {
   v.field("max_hamming", c.max_hamming);
   v.field("ratio", c.ratio);
   v.field("hypotheses", c.hypotheses);
@@ -149,12 +149,60 @@ void fields(Visitor& v, RelocalizationConfig& c) {
   v.field("inlier_distance_m", c.inlier_distance_m);
 }
 
-void check(ConfigReader& r, const RelocalizationConfig& c) {
+void check(ConfigReader& r, const DescriptorPoseConfig& c) {
   r.require(c.max_hamming >= 0 && c.max_hamming <= 256, "max_hamming", "in [0, 256]");
   r.require(c.ratio > 0.0 && c.ratio <= 1.0, "ratio", "in (0, 1]");
   r.require(c.hypotheses >= 1, "hypotheses", ">= 1");
   r.require(c.min_inliers >= 3, "min_inliers", ">= 3");
   r.require(c.inlier_distance_m > 0.0, "inlier_distance_m", "> 0");
+}
+
+template <typename Visitor>
+void fields(Visitor& v, RelocalizationConfig& c) {
+  v.field("enabled", c.enabled);
+  fields(v, c.search);
+}
+
+void check(ConfigReader& r, const RelocalizationConfig& c) {
+  check(r, c.search);
+}
+
+template <typename Visitor>
+void fields(Visitor& v, LoopClosureConfig& c) {
+  v.field("enabled", c.enabled);
+  v.field("vocabulary_words", c.vocabulary_words);
+  v.field("training_keyframes", c.training_keyframes);
+  v.field("min_keyframe_gap", c.min_keyframe_gap);
+  v.field("min_score", c.min_score);
+  v.field("candidates", c.candidates);
+  v.field("max_covisibility", c.max_covisibility);
+  fields(v, c.verification);
+}
+
+void check(ConfigReader& r, const LoopClosureConfig& c) {
+  r.require(c.vocabulary_words >= 2, "vocabulary_words", ">= 2");
+  r.require(c.training_keyframes >= 1, "training_keyframes", ">= 1");
+  r.require(c.min_keyframe_gap >= 1, "min_keyframe_gap", ">= 1");
+  r.require(c.min_score >= 0.0 && c.min_score <= 1.0, "min_score", "in [0, 1]");
+  r.require(c.candidates >= 1, "candidates", ">= 1");
+  r.require(c.max_covisibility >= 0.0 && c.max_covisibility <= 1.0, "max_covisibility",
+            "in [0, 1]");
+  check(r, c.verification);
+}
+
+template <typename Visitor>
+void fields(Visitor& v, BlurGatingConfig& c) {
+  v.field("enabled", c.enabled);
+  v.field("min_relative_sharpness", c.min_relative_sharpness);
+  v.field("window_frames", c.window_frames);
+  v.field("max_deferred_frames", c.max_deferred_frames);
+}
+
+void check(ConfigReader& r, const BlurGatingConfig& c) {
+  r.require(c.min_relative_sharpness >= 0.0 && c.min_relative_sharpness <= 1.0,
+            "min_relative_sharpness", "in [0, 1]");
+  r.require(c.window_frames >= 1, "window_frames", ">= 1");
+  r.require(c.max_deferred_frames >= 0, "max_deferred_frames", ">= 0");
 }
 
 // Reads (or emits) one section and checks its ranges.
@@ -188,6 +236,8 @@ Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   load_section(r, "matching", config.frontend.matching);
   load_section(r, "keyframes", config.frontend.keyframes);
   load_section(r, "relocalization", config.frontend.relocalization);
+  load_section(r, "blur_gating", config.frontend.blur_gating);
+  load_section(r, "loop_closure", config.frontend.loop_closure);
   ConfigReader backend = r.section("backend");
   config.backend.load(backend);
   r.reject_unknown_keys();
@@ -213,6 +263,8 @@ std::string SlamConfig::to_yaml() const {
   emit_section(e, "matching", frontend.matching);
   emit_section(e, "keyframes", frontend.keyframes);
   emit_section(e, "relocalization", frontend.relocalization);
+  emit_section(e, "blur_gating", frontend.blur_gating);
+  emit_section(e, "loop_closure", frontend.loop_closure);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\nbackend: " + backend.to_string();
 }

@@ -37,6 +37,9 @@ FrameResult SlamPipeline::process(const RgbdFrame& frame) {
   ++counters_.frames;
   if (result.revisit) ++counters_.revisits;
   if (result.relocalized) ++counters_.relocalizations;
+  if (result.blurred) ++counters_.blurred;
+  if (result.keyframe_deferred) ++counters_.deferred_keyframes;
+  if (result.loop_closed && result.is_keyframe) ++counters_.loop_closures;
   switch (result.status) {
     case TrackingStatus::kInitialized:
     case TrackingStatus::kTracking:

@@ -27,6 +27,9 @@ struct PipelineCounters {
   uint64_t rejected_keyframes = 0;  // updates the back-end refused
   uint64_t relocalizations = 0;     // lost frames found again against the whole map
   uint64_t revisits = 0;            // keyframes not made: the frame revisited an existing one
+  uint64_t blurred = 0;             // frames below the blur gate
+  uint64_t deferred_keyframes = 0;  // frames that needed a keyframe and were too blurred
+  uint64_t loop_closures = 0;       // keyframes that closed a loop by appearance
   uint64_t snapshots_applied = 0;
 };
 

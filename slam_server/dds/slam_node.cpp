@@ -283,11 +283,15 @@ ProcessStatusRecord SlamNode::Impl::status_record() const {
   s.events["agent_lost"] = agents_lost;
   if (pipeline) {
     // What the front-end went through: frames lost, found again against the
-    // whole map, and keyframes not made because the place was known.
+    // whole map, blurred; keyframes not made because the place was known or
+    // the frame blurred; loops closed by appearance.
     const PipelineCounters& c = pipeline->counters();
     s.events["tracking_lost"] = c.lost;
     s.events["relocalized"] = c.relocalizations;
     s.events["keyframe_revisits"] = c.revisits;
+    s.events["blurred_frames"] = c.blurred;
+    s.events["keyframes_deferred_blurred"] = c.deferred_keyframes;
+    s.events["loops_closed"] = c.loop_closures;
   }
   return s;
 }

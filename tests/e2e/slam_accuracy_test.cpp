@@ -68,8 +68,13 @@ TEST(SlamAccuracy, Fr1XyzWindowMeetsTheBounds) {
               ate->stats.rmse * 1e3, rpe->trans_m.rmse * 1e3, rpe->rot_deg.rmse,
               static_cast<unsigned long long>(result.counters.keyframes));
   EXPECT_EQ(ate->stats.count, 200u);
-  EXPECT_LE(ate->stats.rmse, 0.013);
-  EXPECT_LE(rpe->rot_deg.rmse, 0.36);
+  // The blur gate (on in the shipped config) took the ATE from 10.2-10.9 to
+  // 9.9 mm and the rotational RPE from 0.355-0.358 to 0.358-0.362 deg (the
+  // threaded back-end's spread over 4-7 runs each): the ATE bound is
+  // tightened with the first, the rotation bound loosened by 0.005 deg for
+  // the second.
+  EXPECT_LE(ate->stats.rmse, 0.011);
+  EXPECT_LE(rpe->rot_deg.rmse, 0.365);
 }
 
 TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {

@@ -1,11 +1,10 @@
 # Unit tests of the sensor agent: its sources (OpenNI2 device and .oni file),
-# sharpness, configuration, loop, command line, and the process over DDS.
+# configuration, loop, command line, and the process over DDS.
 rgbd_add_test(test_openni2_source
   SOURCES test_openni2_source.cpp
   LIBS rgbd_agent
   LABELS unit)
 
-rgbd_add_test(sharpness_test SOURCES sharpness_test.cpp LIBS rgbd_agent LABELS unit)
 
 # The agent's logic without DDS: configuration, producer, pacing, counters.
 rgbd_add_test(agent_config_test SOURCES agent_config_test.cpp LIBS rgbd_agent_pipeline LABELS unit)

@@ -187,6 +187,8 @@ TEST(AgentRunner, NumbersFramesWithoutGapsAndCountsBadOnesByReason) {
     EXPECT_GT(f.sharpness, 0.0f);
     auto decoded = codec::decode_frame(f);
     ASSERT_TRUE(decoded.ok()) << decoded.error();
+    // The SLAM server's blur gate reads the agent's score from the frame.
+    EXPECT_EQ(decoded->sharpness, f.sharpness);
     // Depth is lossless: exactly the source's (script step 0, 2, 5).
     const RgbdFrame original = make_frame(i == 0 ? 0 : (i == 1 ? 2 : 5), f.stamp_ns);
     EXPECT_EQ(cv::countNonZero(decoded->depth != original.depth), 0) << "frame " << i;

@@ -160,8 +160,8 @@ TEST(EvalPlots, OnePolylinePointPerAssociatedPose) {
 TEST(FrameStats, ParsesSlamServerOutput) {
   const auto rows =
       rgbd::eval::parse_frame_stats(std::string(rgbd::eval::kFrameStatsHeader) +
-                                        "\n0,1305031102.175304,initialized,0,0,0,0,1\r\n"
-                                        "1,1305031102.211214,tracking,480,312,205,0,0\n\n",
+                                        "\n0,1305031102.175304,initialized,0,0,0,0,1,812.5,0\r\n"
+                                        "1,1305031102.211214,tracking,480,312,205,0,0,96.25,1\n\n",
                                     "stats.csv");
   ASSERT_TRUE(rows) << rows.error();
   ASSERT_EQ(rows->size(), 2u);
@@ -173,6 +173,18 @@ TEST(FrameStats, ParsesSlamServerOutput) {
   EXPECT_EQ((*rows)[1].map_matches, 205);
   EXPECT_TRUE((*rows)[0].keyframe);
   EXPECT_FALSE((*rows)[1].keyframe);
+  EXPECT_DOUBLE_EQ((*rows)[0].sharpness, 812.5);
+  EXPECT_FALSE((*rows)[0].blurred);
+  EXPECT_TRUE((*rows)[1].blurred);
+
+  // Files from before the blur gate have no sharpness columns.
+  const auto old =
+      rgbd::eval::parse_frame_stats(std::string(rgbd::eval::kFrameStatsHeaderWithoutSharpness) +
+                                        "\n1,1305031102.211214,tracking,480,312,205,0,0\n",
+                                    "old.csv");
+  ASSERT_TRUE(old) << old.error();
+  EXPECT_EQ((*old)[0].map_matches, 205);
+  EXPECT_FALSE((*old)[0].has_sharpness);
 }
 
 TEST(FrameStats, RejectsMalformedInputWithTheLine) {
@@ -181,12 +193,14 @@ TEST(FrameStats, RejectsMalformedInputWithTheLine) {
       {"", "empty"},
       {header, "no frame rows"},
       {"seq,stamp\n0,1\n", ":1:"},
-      {header + "0,1.0,tracking,1,2,3\n", ":2: expected 8"},
-      {header + "0,1.0,tracking,1,2,3,4,1\nx,1.0,tracking,1,2,3,4,0\n", ":3: bad seq"},
-      {header + "0,abc,tracking,1,2,3,4,1\n", "bad stamp_s"},
-      {header + "0,1.0,tracking,-1,2,3,4,1\n", "non-negative"},
-      {header + "0,1.0,tracking,1,2,3,4,2\n", "keyframe"},
-      {header + "0,1.0,,1,2,3,4,1\n", "empty status"},
+      {header + "0,1.0,tracking,1,2,3\n", ":2: expected 10"},
+      {header + "0,1.0,tracking,1,2,3,4,1,-5,0\n", "bad sharpness"},
+      {header + "0,1.0,tracking,1,2,3,4,1,5,2\n", "blurred must be"},
+      {header + "0,1.0,tracking,1,2,3,4,1,5,0\nx,1.0,tracking,1,2,3,4,0,5,0\n", ":3: bad seq"},
+      {header + "0,abc,tracking,1,2,3,4,1,5,0\n", "bad stamp_s"},
+      {header + "0,1.0,tracking,-1,2,3,4,1,5,0\n", "non-negative"},
+      {header + "0,1.0,tracking,1,2,3,4,2,5,0\n", "keyframe"},
+      {header + "0,1.0,,1,2,3,4,1,5,0\n", "empty status"},
   };
   for (const auto& [text, expected] : cases) {
     const auto rows = rgbd::eval::parse_frame_stats(text, "stats.csv");

@@ -37,6 +37,26 @@ TEST(SlamConfig, ReadsOverrides) {
   ASSERT_TRUE(config.ok()) << config.error();
   EXPECT_EQ(config->frontend.tracker.orb_features, 700);
   EXPECT_EQ(config->frontend.seed, 9u);
+
+  // The walking robot's sections: the blur gate, the loop closure and its
+  // verification (flat keys, like relocalization's).
+  auto walking = SlamConfig::from_yaml(
+      YAML::Load("blur_gating: {enabled: false, min_relative_sharpness: 0.4}\n"
+                 "loop_closure: {vocabulary_words: 800, min_inliers: 60}\n"
+                 "relocalization: {min_inliers: 25}"));
+  ASSERT_TRUE(walking.ok()) << walking.error();
+  EXPECT_FALSE(walking->frontend.blur_gating.enabled);
+  EXPECT_DOUBLE_EQ(walking->frontend.blur_gating.min_relative_sharpness, 0.4);
+  EXPECT_EQ(walking->frontend.loop_closure.vocabulary_words, 800);
+  EXPECT_EQ(walking->frontend.loop_closure.verification.min_inliers, 60);
+  EXPECT_EQ(walking->frontend.relocalization.search.min_inliers, 25);
+
+  auto bad = SlamConfig::from_yaml(
+      YAML::Load("blur_gating: {min_relative_sharpness: 1.5}\nloop_closure: {candidates: 0}"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("blur_gating.min_relative_sharpness"), std::string::npos)
+      << bad.error();
+  EXPECT_NE(bad.error().find("loop_closure.candidates"), std::string::npos) << bad.error();
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/sharpness.hpp"
 #include "common/sources/synthetic_source.hpp"
 #include "tests/unit/sources/frame_suitability.hpp"
 
@@ -39,18 +40,6 @@ SyntheticSource::Options walk_options(const std::string& scene, size_t frames, u
   options.frames = frames;
   options.seed = seed;
   return options;
-}
-
-// The agent's focus measure (sensor_agent/sharpness.hpp, not linked here:
-// its library pulls in OpenNI2): variance of the Laplacian at half size.
-double sharpness(const cv::Mat& color) {
-  cv::Mat gray, half, laplacian;
-  cv::cvtColor(color, gray, cv::COLOR_BGR2GRAY);
-  cv::pyrDown(gray, half);
-  cv::Laplacian(half, laplacian, CV_16S, 3);
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(laplacian, mean, stddev);
-  return stddev[0] * stddev[0];
 }
 
 // The camera's height range over one lap, sampled every dt.
@@ -376,7 +365,7 @@ TEST(WalkingSource, SwingFrameIsBlurredSupportFrameIsSharp) {
   auto a = (*source)->render_frame(swing);
   auto b = (*source)->render_frame(support);
   ASSERT_TRUE(a.ok() && b.ok());
-  const double sharp_swing = sharpness(a->color), sharp_support = sharpness(b->color);
+  const double sharp_swing = sharpness_score(a->color), sharp_support = sharpness_score(b->color);
   std::printf(
       "frame %zu (swing): blur %.1f px, sharpness %.0f; frame %zu (support): %.1f px, %.0f\n",
       swing, swing_blur, sharp_swing, support, support_blur, sharp_support);

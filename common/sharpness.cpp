@@ -1,8 +1,8 @@
-#include "sensor_agent/sharpness.hpp"
+#include "common/sharpness.hpp"
 
 #include <opencv2/imgproc.hpp>
 
-namespace rgbd::agent {
+namespace rgbd {
 
 float sharpness_score(const cv::Mat& image) {
   if (image.empty()) return 0.0f;
@@ -23,4 +23,4 @@ float sharpness_score(const cv::Mat& image) {
   return static_cast<float>(stddev[0] * stddev[0]);
 }
 
-}  // namespace rgbd::agent
+}  // namespace rgbd

@@ -1,11 +1,11 @@
-#include "sensor_agent/sharpness.hpp"
+#include "common/sharpness.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "common/sources/synthetic_source.hpp"
 
-namespace rgbd::agent {
+namespace rgbd {
 namespace {
 
 TEST(Sharpness, BlurLowersTheScore) {
@@ -32,4 +32,4 @@ TEST(Sharpness, BlurLowersTheScore) {
 }
 
 }  // namespace
-}  // namespace rgbd::agent
+}  // namespace rgbd

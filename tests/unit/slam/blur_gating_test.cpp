@@ -1,0 +1,128 @@
+// The blur gate on the walking robot's tripod gait (messor_tripod95, the
+// analogue of the paper's messor2_1): frames blurred in the swing phase are
+// tracked but never become keyframes; the sharp support-phase frames do.
+#include <cstdio>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/sources/synthetic_source.hpp"
+#include "slam_server/core/slam_pipeline.hpp"
+
+namespace rgbd::slam {
+namespace {
+
+struct WalkingFrames {
+  CameraIntrinsics camera;
+  std::vector<RgbdFrame> frames;
+  std::vector<double> blur_px;  // the renderer's blur length per frame
+};
+
+// The first 4 s (6 steps) of the tripod gait at 95 % speed.
+const WalkingFrames& tripod95() {
+  static const WalkingFrames walk = [] {
+    WalkingFrames w;
+    SyntheticSource::Options options;
+    options.scene = "messor_tripod95";
+    options.frames = 120;
+    options.seed = 7;
+    options.noise = 0.002;
+    auto source = SyntheticSource::open(options);
+    EXPECT_TRUE(source.ok()) << source.error();
+    if (!source.ok()) return w;
+    w.camera = (*source)->camera();
+    for (size_t i = 0; i < options.frames; ++i) {
+      auto blur = (*source)->blur_px(i);
+      SourceItem item = (*source)->next();
+      EXPECT_TRUE(blur.ok() && item.kind == SourceItem::Kind::kFrame);
+      if (!blur.ok() || item.kind != SourceItem::Kind::kFrame) break;
+      w.blur_px.push_back(*blur);
+      w.frames.push_back(std::move(item.frame));
+    }
+    return w;
+  }();
+  return walk;
+}
+
+std::vector<FrameResult> run(const WalkingFrames& w, bool gating) {
+  SlamConfig config;
+  config.backend.threaded = false;
+  config.frontend.blur_gating.enabled = gating;
+  SlamPipeline pipeline(config, w.camera, true);
+  for (const RgbdFrame& f : w.frames) pipeline.process(f);
+  EXPECT_TRUE(pipeline.finish().ok());
+  return pipeline.frame_results();
+}
+
+constexpr double kSharpPx = 3.0;    // support phase
+constexpr double kBlurredPx = 8.0;  // swing phase
+
+TEST(BlurGating, BlurredFramesOfTheTripodGaitAreTrackedButNeverKeyframes) {
+  const WalkingFrames& w = tripod95();
+  ASSERT_EQ(w.frames.size(), 120u);
+  const std::vector<FrameResult> results = run(w, true);
+  ASSERT_EQ(results.size(), w.frames.size());
+  int sharp = 0, sharp_flagged = 0, blurred = 0, blurred_flagged = 0, deferred = 0;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const FrameResult& r = results[i];
+    EXPECT_GT(r.sharpness, 0.0f) << "frame " << i << " scored";
+    EXPECT_NE(r.status, TrackingStatus::kLost) << "frame " << i << " tracked";
+    if (r.blurred) {
+      EXPECT_FALSE(r.is_keyframe) << "frame " << i << " is blurred";
+    }
+    deferred += r.keyframe_deferred ? 1 : 0;
+    if (w.blur_px[i] <= kSharpPx) {
+      ++sharp;
+      sharp_flagged += r.blurred ? 1 : 0;
+    } else if (w.blur_px[i] >= kBlurredPx) {
+      ++blurred;
+      blurred_flagged += r.blurred ? 1 : 0;
+    }
+  }
+  std::printf(
+      "sharp frames (<= %.0f px) flagged: %d of %d; blurred (>= %.0f px): %d of %d; %d "
+      "keyframes deferred\n",
+      kSharpPx, sharp_flagged, sharp, kBlurredPx, blurred_flagged, blurred, deferred);
+  ASSERT_GE(sharp, 10);
+  ASSERT_GE(blurred, 10);
+  EXPECT_GE(blurred_flagged, 0.8 * blurred) << "the gate rejects the swing phase's frames";
+  EXPECT_LE(sharp_flagged, 0.1 * sharp) << "and keeps the support phase's";
+  EXPECT_GT(deferred, 0) << "some keyframe had to wait for a sharp frame";
+}
+
+TEST(BlurGating, WithoutTheGateKeyframesComeFromBlurredFrames) {
+  const WalkingFrames& w = tripod95();
+  ASSERT_EQ(w.frames.size(), 120u);
+  int on_blurred_with = 0, on_blurred_without = 0;
+  const std::vector<FrameResult> with = run(w, true), without = run(w, false);
+  for (size_t i = 1; i < w.frames.size(); ++i) {
+    if (w.blur_px[i] < kBlurredPx) continue;
+    on_blurred_with += with[i].is_keyframe ? 1 : 0;
+    on_blurred_without += without[i].is_keyframe ? 1 : 0;
+    EXPECT_FALSE(without[i].blurred) << "the gate off flags nothing";
+  }
+  std::printf("keyframes on frames blurred >= %.0f px: %d with the gate, %d without\n", kBlurredPx,
+              on_blurred_with, on_blurred_without);
+  EXPECT_EQ(on_blurred_with, 0);
+  EXPECT_GT(on_blurred_without, 0);
+}
+
+TEST(BlurGating, TheAgentsScoreIsUsedWhenTheFrameCarriesOne) {
+  const WalkingFrames& w = tripod95();
+  ASSERT_GE(w.frames.size(), 40u);
+  SlamConfig config;
+  config.backend.threaded = false;
+  SlamPipeline pipeline(config, w.camera, true);
+  for (size_t i = 0; i < 40; ++i) {
+    RgbdFrame f = w.frames[i];
+    // The agent's scores (frame message field): frames 20-25 are blurred.
+    f.sharpness = i >= 20 && i <= 25 ? 100.0f : 1000.0f;
+    const FrameResult r = pipeline.process(f);
+    EXPECT_EQ(r.sharpness, f.sharpness) << "frame " << i;
+    EXPECT_EQ(r.blurred, i >= 20 && i <= 25) << "frame " << i;
+  }
+  EXPECT_EQ(pipeline.counters().blurred, 6u);
+}
+
+}  // namespace
+}  // namespace rgbd::slam

@@ -153,8 +153,11 @@ int Frontend::measured_from_last_keyframe() const {
 
 bool Frontend::blurred(const RgbdFrame& frame, const cv::Mat& gray, FrameResult& result) {
   const BlurGatingConfig& bc = config_.blur_gating;
-  result.sharpness = frame.sharpness > 0.0f ? frame.sharpness : sharpness_score(gray);
+  // Scored here only for the gate (about 1 ms a frame); the agent's score,
+  // when the frame has one, is reported either way.
+  result.sharpness = frame.sharpness;
   if (!bc.enabled) return false;
+  if (!(result.sharpness > 0.0f)) result.sharpness = sharpness_score(gray);
   recent_sharpness_.push_back(result.sharpness);
   while (static_cast<int>(recent_sharpness_.size()) > bc.window_frames)
     recent_sharpness_.pop_front();

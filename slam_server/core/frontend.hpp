@@ -162,10 +162,10 @@ struct FrameResult {
   KeyframeId reference_keyframe = 0;
   Pose T_kf_cam = Pose::Identity();  // relative to the reference keyframe
   bool is_keyframe = false;
-  bool revisit = false;            // needed a keyframe, attached to an existing one it revisits
-  bool relocalized = false;        // lost, found again by descriptor matching against the whole map
-  float sharpness = 0.0f;          // the frame's focus score
-  bool blurred = false;            // below the blur gate: never a keyframe
+  bool revisit = false;      // needed a keyframe, attached to an existing one it revisits
+  bool relocalized = false;  // lost, found again by descriptor matching against the whole map
+  float sharpness = 0.0f;    // focus score: the agent's, else computed for the gate (0: neither)
+  bool blurred = false;      // below the blur gate: never a keyframe
   bool keyframe_deferred = false;  // needed a keyframe, was blurred: waits for a sharp frame
   bool loop_closed = false;        // the keyframe closed a loop with loop_keyframe
   KeyframeId loop_keyframe = 0;

@@ -100,6 +100,7 @@ TEST(BlurGating, WithoutTheGateKeyframesComeFromBlurredFrames) {
     on_blurred_with += with[i].is_keyframe ? 1 : 0;
     on_blurred_without += without[i].is_keyframe ? 1 : 0;
     EXPECT_FALSE(without[i].blurred) << "the gate off flags nothing";
+    EXPECT_EQ(without[i].sharpness, 0.0f) << "nor scores frames that come without a score";
   }
   std::printf("keyframes on frames blurred >= %.0f px: %d with the gate, %d without\n", kBlurredPx,
               on_blurred_with, on_blurred_without);

@@ -15,9 +15,14 @@
 #
 #   tests/benchmarks/walking_benchmark.sh [--build DIR] [--work DIR] \
 #       [--scenes "messor_tripod95 messor_tripod45 messor_crawl"] \
-#       [--configs "off_off off_on on_off on_on"] [--seed N] [--noise SIGMA]
+#       [--configs "off_off off_on on_off on_on"] [--seed N] [--noise SIGMA] \
+#       [--without-guided-matching]
 #
-# Configurations are GATE_LOOP (on_off: blur gate on, loop closure off). The
+# Configurations are GATE_LOOP (on_off: blur gate on, loop closure off).
+# --without-guided-matching also turns off guided matching, keyframe reuse
+# on revisits and relocalization (matching.max_hamming 0, ...): a stand-in
+# for a drift beyond guided matching's window, where only the loop closure
+# can tie a lap's end to its start; those rows say "noguide". The
 # rendered sequences stay in --work (default build/walking_benchmark; 1 GB
 # per 1 000 frames) and are reused when present; runs go to --work/runs/.
 set -euo pipefail
@@ -30,6 +35,7 @@ scenes="messor_tripod95 messor_tripod45 messor_crawl"
 configs="off_off off_on on_off on_on"
 seed=7
 noise=0.002
+guided=1
 
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -39,7 +45,8 @@ while [[ $# -gt 0 ]]; do
     --configs) configs="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
     --noise) noise="$2"; shift 2 ;;
-    -h | --help) sed -n '2,22p' "$0"; exit 0 ;;
+    --without-guided-matching) guided=0; shift ;;
+    -h | --help) sed -n '2,28p' "$0"; exit 0 ;;
     *) echo "walking_benchmark: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -50,18 +57,19 @@ done
 command -v python3 >/dev/null || { echo "walking_benchmark: needs python3 (reads slam_eval's JSON)" >&2; exit 2; }
 mkdir -p "$work/runs"
 
-# The deployed configuration with one section's `enabled` set.
-switch() {  # switch FILE SECTION true|false
-  awk -v section="$2:" -v value="$3" '
+# The deployed configuration with one key of one section set.
+set_key() {  # set_key FILE SECTION KEY VALUE
+  awk -v section="$2:" -v key="  $3:" -v value="$4" '
     /^[a-z_]+:/ { current = $1 }
-    current == section && /^  enabled:/ { sub(/(true|false)/, value) }
+    current == section && index($0, key) == 1 { sub(/:[ ]*[^ #]+/, ": " value) }
     { print }' "$1"
 }
 
-printf '%-16s %-4s %-4s %9s %9s %10s %10s %6s %7s %5s %5s %6s\n' \
+printf '%-16s %-4s %-5s %9s %9s %10s %10s %6s %7s %5s %5s %6s\n' \
   sequence gate loop "ATE rmse" "ATE std" "RPE t rmse" "RPE r rmse" "0-map" blurred kf loops fps
-printf '%-16s %-4s %-4s %9s %9s %10s %10s %6s %7s %5s %5s %6s\n' \
+printf '%-16s %-4s %-5s %9s %9s %10s %10s %6s %7s %5s %5s %6s\n' \
   "(synthetic)" "" "" "m" "m" "m" "deg" frames frames "" "" ""
+((guided)) || echo "(loop marked *: guided matching, keyframe reuse and relocalization off)"
 for scene in $scenes; do
   data="$work/$scene"
   if [[ ! -f $data/groundtruth.txt ]]; then
@@ -73,17 +81,24 @@ for scene in $scenes; do
     loop=${config#*_}
     [[ $gate =~ ^(on|off)$ && $loop =~ ^(on|off)$ ]] ||
       { echo "walking_benchmark: configuration '$config' is not GATE_LOOP (on|off)_(on|off)" >&2; exit 2; }
-    run="$work/runs/$scene.$config"
+    label=$config
+    ((guided)) || label=$config.noguide
+    run="$work/runs/$scene.$label"
     [[ $gate == on ]] && gate_value=true || gate_value=false
     [[ $loop == on ]] && loop_value=true || loop_value=false
-    switch "$repo/deploy/config/slam_server.yaml" blur_gating "$gate_value" >"$run.gate.yaml"
-    switch "$run.gate.yaml" loop_closure "$loop_value" >"$run.yaml"
-    rm "$run.gate.yaml"
+    set_key "$repo/deploy/config/slam_server.yaml" blur_gating enabled "$gate_value" |
+      set_key /dev/stdin loop_closure enabled "$loop_value" >"$run.yaml"
+    if ((!guided)); then
+      set_key "$run.yaml" matching max_hamming 0 | set_key /dev/stdin keyframes reuse_on_revisit false |
+        set_key /dev/stdin relocalization enabled false >"$run.noguide.yaml"
+      mv "$run.noguide.yaml" "$run.yaml"
+    fi
     "$build/bin/slam_server" --dataset "$data" --camera synthetic --config "$run.yaml" \
       --trajectory "$run.txt" --frame-stats "$run.csv" >"$run.log" 2>&1 ||
       { echo "walking_benchmark: slam_server failed on $scene ($config), see $run.log" >&2; exit 1; }
     "$build/bin/slam_eval" -g "$data/groundtruth.txt" -e "$run.txt" --json "$run.json" >"$run.eval" ||
       { echo "walking_benchmark: slam_eval failed on $scene ($config), see $run.eval" >&2; exit 1; }
+    ((guided)) || loop="$loop*"
     python3 - "$run" "$scene" "$gate" "$loop" <<'EOF'
 import csv, json, re, sys
 run, scene, gate, loop = sys.argv[1:]
@@ -95,7 +110,7 @@ log = open(run + ".log").read()
 keyframes = re.search(r"keyframes (\d+) \(refused", log)
 loops = re.search(r"loops closed (\d+)", log)
 fps = re.search(r"throughput: ([0-9.]+) frames/s", log)
-print("%-16s %-4s %-4s %9.5f %9.5f %10.5f %10.3f %6d %7d %5s %5s %6s" % (
+print("%-16s %-4s %-5s %9.5f %9.5f %10.5f %10.3f %6d %7d %5s %5s %6s" % (
     scene, gate, loop, e["ate"]["rmse_m"], e["ate"]["std_m"],
     e["rpe_per_frame"]["paper_trans_rmse_m"], e["rpe_per_frame"]["rot_rmse_deg"], zero, blurred,
     keyframes.group(1) if keyframes else "?", loops.group(1) if loops else "?",

@@ -1129,10 +1129,15 @@ void add_depth_noise(cv::Mat& depth, double depth_units_per_metre, double sigma_
   });
 }
 
-double image_motion_length(const CameraIntrinsics& camera, const cv::Mat& depth,
-                           double depth_units_per_metre, const Pose& T_prev_cur) {
-  double sum = 0.0;
-  int samples = 0;
+namespace {
+
+// The image flow T_prev_cur causes at a 16 x 12 grid of depth samples (pixel
+// now minus pixel before), for the samples with depth in front of both views.
+std::vector<Eigen::Vector2d> image_flow_samples(const CameraIntrinsics& camera,
+                                                const cv::Mat& depth, double depth_units_per_metre,
+                                                const Pose& T_prev_cur) {
+  std::vector<Eigen::Vector2d> flows;
+  flows.reserve(16 * 12);
   for (int gy = 0; gy < 12; ++gy) {
     for (int gx = 0; gx < 16; ++gx) {
       const int u = (2 * gx + 1) * depth.cols / 32, v = (2 * gy + 1) * depth.rows / 24;
@@ -1141,31 +1146,31 @@ double image_motion_length(const CameraIntrinsics& camera, const cv::Mat& depth,
       const Eigen::Vector3d p_prev =
           T_prev_cur * camera.backproject(u, v, raw / depth_units_per_metre);
       if (p_prev.z() <= 0.05) continue;
-      sum += (Eigen::Vector2d(u, v) - camera.project(p_prev)).squaredNorm();
-      ++samples;
+      flows.push_back(Eigen::Vector2d(u, v) - camera.project(p_prev));
     }
   }
-  return samples == 0 ? 0.0 : std::sqrt(sum / samples);
+  return flows;
+}
+
+}  // namespace
+
+double image_motion_length(const CameraIntrinsics& camera, const cv::Mat& depth,
+                           double depth_units_per_metre, const Pose& T_prev_cur) {
+  const std::vector<Eigen::Vector2d> flows =
+      image_flow_samples(camera, depth, depth_units_per_metre, T_prev_cur);
+  double sum = 0.0;
+  for (const Eigen::Vector2d& flow : flows) sum += flow.squaredNorm();
+  return flows.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(flows.size()));
 }
 
 Eigen::Vector2d image_motion_direction(const CameraIntrinsics& camera, const cv::Mat& depth,
                                        double depth_units_per_metre, const Pose& T_prev_cur) {
+  const std::vector<Eigen::Vector2d> flows =
+      image_flow_samples(camera, depth, depth_units_per_metre, T_prev_cur);
+  // Flow is sign-free for a blur: accumulate f f^T, take the main axis.
   Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-  int samples = 0;
-  for (int gy = 0; gy < 12; ++gy) {
-    for (int gx = 0; gx < 16; ++gx) {
-      const int u = (2 * gx + 1) * depth.cols / 32, v = (2 * gy + 1) * depth.rows / 24;
-      const uint16_t raw = depth.at<uint16_t>(v, u);
-      if (raw == 0) continue;
-      const Eigen::Vector3d p_prev =
-          T_prev_cur * camera.backproject(u, v, raw / depth_units_per_metre);
-      if (p_prev.z() <= 0.05) continue;
-      // Flow is sign-free for a blur: accumulate f f^T, take the main axis.
-      const Eigen::Vector2d flow = Eigen::Vector2d(u, v) - camera.project(p_prev);
-      scatter += flow * flow.transpose();
-      ++samples;
-    }
-  }
+  for (const Eigen::Vector2d& flow : flows) scatter += flow * flow.transpose();
+  const int samples = static_cast<int>(flows.size());
   if (samples == 0 || scatter.trace() / samples < 0.25 * 0.25) return {1.0, 0.0};
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(scatter);
   return solver.eigenvectors().col(1).normalized();

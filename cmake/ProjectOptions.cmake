@@ -16,6 +16,11 @@ endif()
 # rgbd_set_warnings(<target>): the project's warning set on one target.
 function(rgbd_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  # The lock annotations of common/thread_annotations.hpp; checked wherever
+  # clang builds (the CI's sanitizer and fuzzing build).
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    target_compile_options(${target} PRIVATE -Wthread-safety)
+  endif()
   if(RGBD_WARNINGS_AS_ERRORS)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

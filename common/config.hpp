@@ -92,4 +92,26 @@ class YamlFieldEmitter {
   YAML::Emitter& e_;
 };
 
+// One section of a config file, read with the section type's field list: a
+// `fields(visitor, section)` found by argument-dependent lookup (declare it in
+// the section type's namespace, not in an anonymous one). Unknown keys are
+// reported; range checks are the caller's, on the returned reader.
+template <typename Section>
+ConfigReader read_section(ConfigReader& parent, const std::string& key, Section& section) {
+  ConfigReader reader = parent.section(key);
+  fields(reader, section);
+  reader.reject_unknown_keys();
+  return reader;
+}
+
+// The writing side of read_section: `key: {fields...}`.
+template <typename Section>
+void emit_section(YAML::Emitter& e, const std::string& key, Section section,
+                  YAML::EMITTER_MANIP style = YAML::Block) {
+  e << YAML::Key << key << YAML::Value << style << YAML::BeginMap;
+  YamlFieldEmitter emitter(e);
+  fields(emitter, section);
+  e << YAML::EndMap;
+}
+
 }  // namespace rgbd

@@ -13,6 +13,28 @@
 
 namespace rgbd::agent {
 
+// The sections' field lists, in this namespace (not an anonymous one) so
+// that read_section and emit_section find them.
+template <typename Visitor>
+static void fields(Visitor& v, AgentConfig::Dds& c) {
+  v.field("xml", c.xml);
+  v.field("profile", c.profile);
+  v.field("domain", c.domain);
+}
+
+template <typename Visitor>
+static void fields(Visitor& v, AgentConfig::Synthetic& c) {
+  v.field("frames", c.frames);
+  v.field("seed", c.seed);
+  v.field("noise", c.noise);
+  v.field("blur", c.blur);
+}
+
+template <typename Visitor>
+static void fields(Visitor& v, AgentConfig::OpenNI2& c) {
+  v.field("read_timeout_ms", c.read_timeout_ms);
+}
+
 namespace {
 
 constexpr const char* kSourceForms =
@@ -43,26 +65,6 @@ void top_fields(Visitor& v, AgentConfig& c) {
   v.field("start_frame", c.start_frame);
   v.field("loop", c.loop);
   v.field("record", c.record);
-}
-
-template <typename Visitor>
-void fields(Visitor& v, AgentConfig::Dds& c) {
-  v.field("xml", c.xml);
-  v.field("profile", c.profile);
-  v.field("domain", c.domain);
-}
-
-template <typename Visitor>
-void fields(Visitor& v, AgentConfig::Synthetic& c) {
-  v.field("frames", c.frames);
-  v.field("seed", c.seed);
-  v.field("noise", c.noise);
-  v.field("blur", c.blur);
-}
-
-template <typename Visitor>
-void fields(Visitor& v, AgentConfig::OpenNI2& c) {
-  v.field("read_timeout_ms", c.read_timeout_ms);
 }
 
 // Collects range errors under the same "section.key: must be ..." wording
@@ -131,21 +133,6 @@ void check(Checker& r, const AgentConfig& c) {
   Checker oni = r.section("openni2");
   oni.require(c.openni2.read_timeout_ms >= 1 && c.openni2.read_timeout_ms <= 600'000,
               "read_timeout_ms", "in [1, 600000]");
-}
-
-template <typename Section>
-void read_section(ConfigReader& parent, const std::string& key, Section& s) {
-  ConfigReader r = parent.section(key);
-  fields(r, s);
-  r.reject_unknown_keys();
-}
-
-template <typename Section>
-void emit_section(YAML::Emitter& e, const std::string& key, Section s) {
-  e << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  YamlFieldEmitter emitter(e);
-  fields(emitter, s);
-  e << YAML::EndMap;
 }
 
 }  // namespace

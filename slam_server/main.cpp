@@ -81,7 +81,7 @@ std::unique_ptr<rgbd::FrameSource> open_source(const Options& options, std::stri
 
 void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames, double front_s,
                    double total_s) {
-  const auto& c = pipeline.counters();
+  const auto c = pipeline.counters();
   const auto b = pipeline.backend_stats();
   std::fprintf(stderr, "\nper-stage timing (front-end thread):\n%s",
                pipeline.frontend_timings().summary().c_str());
@@ -108,6 +108,16 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
       static_cast<unsigned long long>(c.revisits),
       static_cast<unsigned long long>(c.deferred_keyframes),
       static_cast<unsigned long long>(c.loop_closures), static_cast<unsigned long long>(c.blurred));
+  const auto l = pipeline.loop_stats();
+  std::fprintf(
+      stderr,
+      "loop closer (own thread): %llu keyframes, %llu queries, %llu candidates verified, "
+      "%llu loops closed (%llu refused), %llu queries waited for a loop's solve, "
+      "queue max %llu\n%s",
+      static_cast<unsigned long long>(l.keyframes), static_cast<unsigned long long>(l.queries),
+      static_cast<unsigned long long>(l.verifications), static_cast<unsigned long long>(l.loops),
+      static_cast<unsigned long long>(l.refused_loops), static_cast<unsigned long long>(l.waits),
+      static_cast<unsigned long long>(l.queue_max), pipeline.loop_timings().summary().c_str());
   std::fprintf(stderr,
                "throughput: %.1f frames/s (front-end loop %.2f s, with final solve %.2f s)\n",
                c.frames / front_s, front_s, total_s);

@@ -7,50 +7,34 @@
 
 namespace rgbd::viewer {
 
-namespace {
-
 // One field list per section serves loading and printing, so the shipped
 // file, the loader and to_yaml() cannot disagree on a key.
 template <typename Visitor>
-void fields(Visitor& v, ViewerConfig::Http& c) {
+static void fields(Visitor& v, ViewerConfig::Http& c) {
   v.field("bind_address", c.bind_address);
   v.field("port", c.port);
   v.field("web_root", c.web_root);
 }
 template <typename Visitor>
-void fields(Visitor& v, ViewerConfig::Dds& c) {
+static void fields(Visitor& v, ViewerConfig::Dds& c) {
   v.field("xml", c.xml);
   v.field("profile", c.profile);
   v.field("domain", c.domain);
   v.field("keyframe_history", c.keyframe_history);
 }
 template <typename Visitor>
-void fields(Visitor& v, ViewerConfig::Cloud& c) {
+static void fields(Visitor& v, ViewerConfig::Cloud& c) {
   v.field("pixel_step", c.pixel_step);
   v.field("max_range_m", c.max_range_m);
 }
 template <typename Visitor>
-void fields(Visitor& v, ViewerConfig::Browsers& c) {
+static void fields(Visitor& v, ViewerConfig::Browsers& c) {
   v.field("max_queue_mb", c.max_queue_mb);
   v.field("counters_period_s", c.counters_period_s);
   v.field("max_poses", c.max_poses);
 }
 
-template <typename Section>
-void read_section(ConfigReader& r, const std::string& key, Section& s) {
-  ConfigReader section = r.section(key);
-  fields(section, s);
-  section.reject_unknown_keys();
-}
-
-template <typename Section>
-void emit_section(YAML::Emitter& e, const std::string& key, const Section& s) {
-  e << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  YamlFieldEmitter emitter(e);
-  Section copy = s;
-  fields(emitter, copy);
-  e << YAML::EndMap;
-}
+namespace {
 
 void check(const ViewerConfig& c, std::vector<std::string>& errors) {
   auto require = [&](bool ok, const std::string& what) {

@@ -51,13 +51,15 @@ keyframes:
   max_translation_m: 0.1
   max_rotation_deg: 8
   max_frames_between: 15
-  max_new_features: 500
-  pose_edge_below_measurements: 80
-  min_new_feature_distance_m: 0.01
   reuse_on_revisit: true       # a frame back where a keyframe is attaches to it (no new keyframe)
   revisit_max_translation_m: 0.05
   revisit_max_rotation_deg: 5
   revisit_min_covisibility: 0.6  # of the revisited keyframe's features, after guided matching
+
+keyframe_builder:
+  max_new_features: 500
+  pose_edge_below_measurements: 80  # add a VO pose edge when fewer features are re-observed
+  min_new_feature_distance_m: 0.01
 
 relocalization:                # lost: ORB descriptors against the whole map, RANSAC, no pose guess
   enabled: true
@@ -75,6 +77,7 @@ blur_gating:                   # blurred frames (walking robot's vibration) are 
 
 loop_closure:                  # by appearance: bag of binary words over ORB, RANSAC, loop edge
   enabled: true
+  threaded: true               # in its own thread, fed with new keyframes (false: inside the keyframe's frame)
   vocabulary_words: 500        # trained online on the first keyframes' descriptors
   training_keyframes: 10
   min_keyframe_gap: 20         # candidates at least this many keyframes older

@@ -8,14 +8,25 @@ set(RGBD_SLAM_BACKEND_SOURCES
   pose_constraint_cost.cpp
 )
 
+# The stages before the back-end (DESIGN.md): tracker, map localizer,
+# keyframe policy and builder, loop closer; and the pipeline that runs them.
 set(RGBD_SLAM_FRONTEND_SOURCES
+  depth_sampler.cpp
+  descriptor_pose.cpp
   feature_map.cpp
-  frontend.cpp
+  frame_result.cpp
+  keyframe_builder.cpp
+  keyframe_policy.cpp
+  keypoints.cpp
+  loop_closer.cpp
+  map_localizer.cpp
   place_recognition.cpp
   pose_refinement.cpp
   rigid_estimation.cpp
   slam_config.cpp
   slam_pipeline.cpp
+  tracker.cpp
+  tracks.cpp
 )
 
 add_library(rgbd_slam_core STATIC ${RGBD_SLAM_BACKEND_SOURCES} ${RGBD_SLAM_FRONTEND_SOURCES})

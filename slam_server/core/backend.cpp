@@ -48,9 +48,11 @@ double elapsed_ms(std::chrono::steady_clock::time_point start) {
 }
 
 // The map-frame view of a graph the front-end and the map server consume.
-std::shared_ptr<const MapSnapshot> make_snapshot(const PoseGraph& graph, uint64_t version) {
+std::shared_ptr<const MapSnapshot> make_snapshot(const PoseGraph& graph, uint64_t version,
+                                                 uint64_t loops) {
   auto snapshot = std::make_shared<MapSnapshot>();
   snapshot->version = version;
+  snapshot->loops = loops;
   for (const auto& [id, keyframe] : graph.keyframes)
     snapshot->T_world_kf.emplace_hint(snapshot->T_world_kf.end(), id, keyframe.T_world_kf);
   for (const auto& [id, feature] : graph.features) {
@@ -76,21 +78,34 @@ Backend::~Backend() {
   finish();
 }
 
+Status Backend::reject(const std::string& what, const std::string& reason) {
+  {
+    MutexLock lock(stats_mutex_);
+    ++stats_.rejected;
+  }
+  get_logger("slam.backend")->warn("rejected {}: {}", what, reason);
+  return Status::failure(reason);
+}
+
+void Backend::solve_now() {
+  MutexLock lifecycle(lifecycle_mutex_);
+  merge_pending();
+  solve_and_publish(config_.optimizer);
+}
+
 Status Backend::submit(KeyframeUpdate update) {
   auto reject = [this](const std::string& reason) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.rejected;
-    get_logger("slam.backend")->warn("rejected keyframe update: {}", reason);
-    return Status::failure(reason);
+    return this->reject("keyframe update", reason);
   };
   {
-    std::lock_guard<std::mutex> lock(pending_mutex_);
+    MutexLock lock(pending_mutex_);
     if (stopping_) return reject("the back-end has finished");
     const KeyframeId kf = update.keyframe.id;
     if (known_keyframes_.count(kf)) return reject("keyframe " + std::to_string(kf) + " exists");
     if (!finite_pose(update.keyframe.T_world_kf))
       return reject("keyframe " + std::to_string(kf) + " has a non-finite pose");
-    auto keyframe_known = [&](KeyframeId id) { return id == kf || known_keyframes_.count(id); };
+    const std::set<KeyframeId>& known = known_keyframes_;
+    auto keyframe_known = [&](KeyframeId id) { return id == kf || known.count(id); };
 
     std::set<FeatureId> new_ids;
     for (const GraphFeature& f : update.new_features) {
@@ -123,7 +138,7 @@ Status Backend::submit(KeyframeUpdate update) {
     pending_.push_back(std::move(update));
   }
   {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
+    MutexLock lock(stats_mutex_);
     ++stats_.submitted;
   }
 
@@ -133,32 +148,64 @@ Status Backend::submit(KeyframeUpdate update) {
   }
   // Sequential: the caller's thread is the solving thread. A failed solve is
   // counted and logged, not returned: the update itself was accepted.
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
-  merge_pending();
-  solve_and_publish(config_.optimizer);
+  solve_now();
+  return Status::success();
+}
+
+Status Backend::submit_loop(LoopConstraint loop) {
+  auto reject = [this](const std::string& reason) { return this->reject("loop", reason); };
+  {
+    MutexLock lock(pending_mutex_);
+    if (stopping_) return reject("the back-end has finished");
+    for (const FeatureMeasurement& m : loop.measurements) {
+      if (!known_keyframes_.count(m.keyframe))
+        return reject("measurement by unknown keyframe " + std::to_string(m.keyframe));
+      if (!known_features_.count(m.feature))
+        return reject("measurement of unknown feature " + std::to_string(m.feature));
+      if (!m.p_kf.allFinite() || !m.information.allFinite())
+        return reject("measurement of feature " + std::to_string(m.feature) + " is not finite");
+    }
+    const PoseConstraint& c = loop.edge;
+    if (c.from == c.to || !known_keyframes_.count(c.from) || !known_keyframes_.count(c.to))
+      return reject("loop edge " + std::to_string(c.from) + "->" + std::to_string(c.to) +
+                    " names an unknown keyframe");
+    if (!finite_pose(c.T_from_to) || !c.information.allFinite())
+      return reject("loop edge " + std::to_string(c.from) + "->" + std::to_string(c.to) +
+                    " is not finite");
+    pending_loops_.push_back(std::move(loop));
+  }
+  {
+    MutexLock lock(stats_mutex_);
+    ++stats_.submitted;
+  }
+  if (config_.threaded) {
+    pending_cv_.notify_one();
+    return Status::success();
+  }
+  solve_now();
   return Status::success();
 }
 
 std::shared_ptr<const MapSnapshot> Backend::latest() const {
-  std::lock_guard<std::mutex> lock(snapshot_mutex_);
+  MutexLock lock(snapshot_mutex_);
   return latest_;
 }
 
 BackendStats Backend::stats() const {
-  std::lock_guard<std::mutex> lock(stats_mutex_);
+  MutexLock lock(stats_mutex_);
   return stats_;
 }
 
 PoseGraph Backend::graph() const {
-  std::lock_guard<std::mutex> lock(graph_mutex_);
+  MutexLock lock(graph_mutex_);
   return graph_;
 }
 
 Status Backend::finish() {
-  std::lock_guard<std::mutex> lifecycle(lifecycle_mutex_);
+  MutexLock lifecycle(lifecycle_mutex_);
   if (finished_) return final_status_;
   {
-    std::lock_guard<std::mutex> lock(pending_mutex_);
+    MutexLock lock(pending_mutex_);
     stopping_ = true;
   }
   pending_cv_.notify_all();
@@ -186,8 +233,9 @@ Status Backend::finish() {
 void Backend::worker_loop() {
   for (;;) {
     {
-      std::unique_lock<std::mutex> lock(pending_mutex_);
-      pending_cv_.wait(lock, [this] { return stopping_ || !pending_.empty(); });
+      MutexLock lock(pending_mutex_);
+      while (!stopping_ && pending_.empty() && pending_loops_.empty())
+        pending_cv_.wait(pending_mutex_);
       if (stopping_) return;  // finish() merges the rest and runs the final solve
     }
     merge_pending();
@@ -197,14 +245,16 @@ void Backend::worker_loop() {
 
 void Backend::merge_pending() {
   std::vector<KeyframeUpdate> updates;
+  std::vector<LoopConstraint> loops;
   {
-    std::lock_guard<std::mutex> lock(pending_mutex_);
+    MutexLock lock(pending_mutex_);
     updates.swap(pending_);
+    loops.swap(pending_loops_);
   }
-  if (updates.empty()) return;
+  if (updates.empty() && loops.empty()) return;
   BackendStats counts;
   {
-    std::lock_guard<std::mutex> lock(graph_mutex_);
+    MutexLock lock(graph_mutex_);
     for (KeyframeUpdate& u : updates) {
       graph_.keyframes[u.keyframe.id] = u.keyframe;
       for (GraphFeature& f : u.new_features) graph_.features[f.id] = f;
@@ -213,16 +263,25 @@ void Backend::merge_pending() {
       graph_.pose_constraints.insert(graph_.pose_constraints.end(), u.pose_constraints.begin(),
                                      u.pose_constraints.end());
     }
+    // After the keyframes: a loop names keyframes submitted before it.
+    for (LoopConstraint& loop : loops) {
+      graph_.measurements.insert(graph_.measurements.end(), loop.measurements.begin(),
+                                 loop.measurements.end());
+      graph_.pose_constraints.push_back(loop.edge);
+    }
+    loops_in_graph_ += loops.size();
+    counts.loops = loops_in_graph_;
     counts.keyframes = graph_.keyframes.size();
     counts.features = graph_.features.size();
     counts.measurements = graph_.measurements.size();
     counts.pose_constraints = graph_.pose_constraints.size();
   }
-  std::lock_guard<std::mutex> lock(stats_mutex_);
+  MutexLock lock(stats_mutex_);
   stats_.keyframes = counts.keyframes;
   stats_.features = counts.features;
   stats_.measurements = counts.measurements;
   stats_.pose_constraints = counts.pose_constraints;
+  stats_.loops = counts.loops;
 }
 
 Status Backend::solve_and_publish(const OptimizerConfig& config) {
@@ -230,7 +289,7 @@ Status Backend::solve_and_publish(const OptimizerConfig& config) {
   const auto start = std::chrono::steady_clock::now();
   PoseGraph work;
   {
-    std::lock_guard<std::mutex> lock(graph_mutex_);
+    MutexLock lock(graph_mutex_);
     work = graph_;
   }
   // No lock is held while solving: submit(), latest() and graph() go on.
@@ -247,7 +306,7 @@ Status Backend::solve_and_publish(const OptimizerConfig& config) {
 
   if (!result) {
     {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
+      MutexLock lock(stats_mutex_);
       ++stats_.failed_solves;
     }
     logger->warn("solve failed after {:.1f} ms: {}", ms, result.error());
@@ -256,7 +315,7 @@ Status Backend::solve_and_publish(const OptimizerConfig& config) {
 
   {
     // Write back by id: a vertex that is not in the copy keeps its value.
-    std::lock_guard<std::mutex> lock(graph_mutex_);
+    MutexLock lock(graph_mutex_);
     for (const auto& [id, keyframe] : work.keyframes) {
       auto it = graph_.keyframes.find(id);
       if (it != graph_.keyframes.end()) it->second.T_world_kf = keyframe.T_world_kf;
@@ -267,7 +326,7 @@ Status Backend::solve_and_publish(const OptimizerConfig& config) {
     }
   }
   {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
+    MutexLock lock(stats_mutex_);
     ++stats_.solves;
     stats_.total_solve_ms += ms;
     stats_.last_solve_ms = ms;
@@ -285,16 +344,16 @@ Status Backend::solve_and_publish(const OptimizerConfig& config) {
 void Backend::publish() {
   uint64_t version = 0;
   {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
+    MutexLock lock(stats_mutex_);
     version = ++stats_.snapshot_version;
   }
   std::shared_ptr<const MapSnapshot> snapshot;
   {
-    std::lock_guard<std::mutex> lock(graph_mutex_);
-    snapshot = make_snapshot(graph_, version);
+    MutexLock lock(graph_mutex_);
+    snapshot = make_snapshot(graph_, version, loops_in_graph_);
   }
   {
-    std::lock_guard<std::mutex> lock(snapshot_mutex_);
+    MutexLock lock(snapshot_mutex_);
     latest_ = snapshot;
   }
   if (!on_snapshot_) return;

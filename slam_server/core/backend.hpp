@@ -1,10 +1,8 @@
 #pragma once
 
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -12,6 +10,7 @@
 
 #include "common/config.hpp"
 #include "common/result.hpp"
+#include "common/thread_annotations.hpp"
 #include "slam_server/core/depth_noise_model.hpp"
 #include "slam_server/core/graph_optimizer.hpp"
 #include "slam_server/core/graph_types.hpp"
@@ -49,6 +48,7 @@ struct BackendStats {
   uint64_t features = 0;
   uint64_t measurements = 0;
   uint64_t pose_constraints = 0;
+  uint64_t loops = 0;             // loop constraints in the graph
   uint64_t snapshot_version = 0;  // version of the newest published snapshot
 };
 
@@ -76,6 +76,12 @@ class Backend {
   // producer thread (the front-end); safe against latest() and stats().
   Status submit(KeyframeUpdate update);
 
+  // Hands over a loop between known keyframes of known features (from the
+  // loop closer's thread: safe against submit() on another). Fails,
+  // changing nothing, on unknown ids, non-finite values or after finish().
+  // Sequential mode solves before returning.
+  Status submit_loop(LoopConstraint loop);
+
   // The newest published snapshot (poses T_world_kf, points p_world in the
   // map frame); an empty version-0 snapshot before the first solve. Any thread.
   std::shared_ptr<const MapSnapshot> latest() const;
@@ -96,7 +102,11 @@ class Backend {
  private:
   void worker_loop();
   // Moves pending_ into graph_; takes pending_mutex_ and graph_mutex_.
-  void merge_pending();
+  void merge_pending() EXCLUDES(pending_mutex_, graph_mutex_);
+  // The rejection of an update: counted, logged, returned.
+  Status reject(const std::string& what, const std::string& reason);
+  // Sequential mode: merges and solves on the caller's thread.
+  void solve_now() EXCLUDES(lifecycle_mutex_);
   // Copies graph_, solves the copy with config, writes the solved vertices
   // back into graph_ and publishes. Never throws; failures are counted.
   Status solve_and_publish(const OptimizerConfig& config);
@@ -106,26 +116,29 @@ class Backend {
   const SnapshotCallback on_snapshot_;
 
   // The buffer between submit() and the solver, and submit()'s id registry.
-  mutable std::mutex pending_mutex_;
-  std::condition_variable pending_cv_;
-  std::vector<KeyframeUpdate> pending_;   // guarded by pending_mutex_
-  std::set<KeyframeId> known_keyframes_;  // guarded by pending_mutex_
-  std::set<FeatureId> known_features_;    // guarded by pending_mutex_
-  bool stopping_ = false;                 // guarded by pending_mutex_
+  mutable Mutex pending_mutex_;
+  ConditionVariable pending_cv_;
+  std::vector<KeyframeUpdate> pending_ GUARDED_BY(pending_mutex_);
+  std::vector<LoopConstraint> pending_loops_ GUARDED_BY(pending_mutex_);
+  std::set<KeyframeId> known_keyframes_ GUARDED_BY(pending_mutex_);
+  std::set<FeatureId> known_features_ GUARDED_BY(pending_mutex_);
+  bool stopping_ GUARDED_BY(pending_mutex_) = false;
 
   // Serialises submit() in sequential mode and finish() against each other.
-  std::mutex lifecycle_mutex_;
-  bool finished_ = false;  // guarded by lifecycle_mutex_
-  Status final_status_;    // guarded by lifecycle_mutex_
+  Mutex lifecycle_mutex_;
+  bool finished_ GUARDED_BY(lifecycle_mutex_) = false;
+  Status final_status_ GUARDED_BY(lifecycle_mutex_);
 
-  mutable std::mutex graph_mutex_;
-  PoseGraph graph_;  // guarded by graph_mutex_; written by the solving thread only
+  // Written by the solving thread only.
+  mutable Mutex graph_mutex_;
+  PoseGraph graph_ GUARDED_BY(graph_mutex_);
+  uint64_t loops_in_graph_ GUARDED_BY(graph_mutex_) = 0;
 
-  mutable std::mutex snapshot_mutex_;
-  std::shared_ptr<const MapSnapshot> latest_;  // guarded by snapshot_mutex_
+  mutable Mutex snapshot_mutex_;
+  std::shared_ptr<const MapSnapshot> latest_ GUARDED_BY(snapshot_mutex_);
 
-  mutable std::mutex stats_mutex_;
-  BackendStats stats_;  // guarded by stats_mutex_
+  mutable Mutex stats_mutex_;
+  BackendStats stats_ GUARDED_BY(stats_mutex_);
 
   std::thread worker_;  // threaded mode only; started once every member exists
 };

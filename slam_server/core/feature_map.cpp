@@ -19,6 +19,12 @@ FeatureId FeatureMap::add(KeyframeId anchor, const Eigen::Vector3d& p_world,
   return f.id;
 }
 
+void FeatureMap::insert(MapFeature feature) {
+  next_id_ = std::max(next_id_, feature.id + 1);
+  const FeatureId id = feature.id;
+  features_.insert_or_assign(id, std::move(feature));
+}
+
 const MapFeature* FeatureMap::find(FeatureId id) const {
   auto it = features_.find(id);
   return it == features_.end() ? nullptr : &it->second;

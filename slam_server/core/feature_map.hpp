@@ -55,6 +55,8 @@ class FeatureMap {
  public:
   FeatureId add(KeyframeId anchor, const Eigen::Vector3d& p_world, const cv::Mat& descriptor,
                 int octave);
+  // A feature made elsewhere (another thread's copy of the map), with its id.
+  void insert(MapFeature feature);
   const MapFeature* find(FeatureId id) const;
   MapFeature* find(FeatureId id);
   size_t size() const { return features_.size(); }

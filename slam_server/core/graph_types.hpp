@@ -67,10 +67,21 @@ struct KeyframeUpdate {
   std::vector<PoseConstraint> pose_constraints;
 };
 
+// A loop found by appearance (LoopCloser): the keyframe's measurements of an
+// older keyframe's features and the loop's pose edge, between keyframes the
+// graph already has.
+struct LoopConstraint {
+  KeyframeId keyframe = 0;
+  KeyframeId loop_keyframe = 0;
+  std::vector<FeatureMeasurement> measurements;
+  PoseConstraint edge;
+};
+
 // What the front-end receives after each solve: optimized keyframe poses and
 // feature positions in the map frame. Shared immutable between threads.
 struct MapSnapshot {
   uint64_t version = 0;  // increases with every published solve
+  uint64_t loops = 0;    // loop constraints in the solved graph
   std::map<KeyframeId, Pose> T_world_kf;
   std::map<FeatureId, Eigen::Vector3d> p_world;
 };

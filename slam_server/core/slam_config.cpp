@@ -4,10 +4,11 @@
 
 namespace rgbd::slam {
 
-namespace {
+// The field lists and range checks of the sections, in this namespace (not
+// an anonymous one) so that read_section and emit_section find them.
 
 template <typename Visitor>
-void fields(Visitor& v, TrackerConfig& c) {
+static void fields(Visitor& v, TrackerConfig& c) {
   v.field("orb_features", c.orb_features);
   v.field("orb_scale_factor", c.orb_scale_factor);
   v.field("orb_levels", c.orb_levels);
@@ -23,7 +24,7 @@ void fields(Visitor& v, TrackerConfig& c) {
   v.field("image_border_px", c.image_border_px);
 }
 
-void check(ConfigReader& r, const TrackerConfig& c) {
+static void check(ConfigReader& r, const TrackerConfig& c) {
   r.require(c.orb_features >= 50 && c.orb_features <= 10000, "orb_features", "in [50, 10000]");
   r.require(c.orb_scale_factor > 1.0f && c.orb_scale_factor < 2.0f, "orb_scale_factor",
             "in (1, 2)");
@@ -42,21 +43,21 @@ void check(ConfigReader& r, const TrackerConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, DepthConfig& c) {
+static void fields(Visitor& v, DepthConfig& c) {
   v.field("min_m", c.min_m);
   v.field("max_m", c.max_m);
   v.field("max_edge_jump", c.max_edge_jump);
   v.field("compensate_time_offset", c.compensate_time_offset);
 }
 
-void check(ConfigReader& r, const DepthConfig& c) {
+static void check(ConfigReader& r, const DepthConfig& c) {
   r.require(c.min_m > 0.0 && c.min_m < c.max_m, "min_m", "> 0 and < max_m");
   r.require(c.max_m <= 20.0, "max_m", "<= 20");
   r.require(c.max_edge_jump > 0.0, "max_edge_jump", "> 0");
 }
 
 template <typename Visitor>
-void fields(Visitor& v, RansacConfig& c) {
+static void fields(Visitor& v, RansacConfig& c) {
   v.field("hypotheses", c.hypotheses);
   v.field("block_size", c.block_size);
   v.field("inlier_distance_m", c.inlier_distance_m);
@@ -65,7 +66,7 @@ void fields(Visitor& v, RansacConfig& c) {
   v.field("refine_rounds", c.refine_rounds);
 }
 
-void check(ConfigReader& r, const RansacConfig& c) {
+static void check(ConfigReader& r, const RansacConfig& c) {
   r.require(c.hypotheses >= 1 && c.hypotheses <= 100000, "hypotheses", "in [1, 100000]");
   r.require(c.block_size >= 1, "block_size", ">= 1");
   r.require(c.inlier_distance_m > 0.0, "inlier_distance_m", "> 0");
@@ -76,14 +77,14 @@ void check(ConfigReader& r, const RansacConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, PoseRefinementConfig& c) {
+static void fields(Visitor& v, PoseRefinementConfig& c) {
   v.field("max_iterations", c.max_iterations);
   v.field("huber_threshold", c.huber_threshold);
   v.field("outlier_chi2", c.outlier_chi2);
   v.field("min_matches", c.min_matches);
 }
 
-void check(ConfigReader& r, const PoseRefinementConfig& c) {
+static void check(ConfigReader& r, const PoseRefinementConfig& c) {
   r.require(c.max_iterations >= 1, "max_iterations", ">= 1");
   r.require(c.huber_threshold > 0.0, "huber_threshold", "> 0");
   r.require(c.outlier_chi2 > 0.0, "outlier_chi2", "> 0");
@@ -91,7 +92,7 @@ void check(ConfigReader& r, const PoseRefinementConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, GuidedMatchingConfig& c) {
+static void fields(Visitor& v, GuidedMatchingConfig& c) {
   v.field("search_radius_px", c.search_radius_px);
   v.field("search_sphere_m", c.search_sphere_m);
   v.field("max_hamming", c.max_hamming);
@@ -100,7 +101,7 @@ void fields(Visitor& v, GuidedMatchingConfig& c) {
   v.field("max_depth_m", c.max_depth_m);
 }
 
-void check(ConfigReader& r, const GuidedMatchingConfig& c) {
+static void check(ConfigReader& r, const GuidedMatchingConfig& c) {
   r.require(c.search_radius_px > 0.0, "search_radius_px", "> 0");
   r.require(c.search_sphere_m > 0.0, "search_sphere_m", "> 0");
   r.require(c.max_hamming >= 0 && c.max_hamming <= 256, "max_hamming", "in [0, 256]");
@@ -110,38 +111,45 @@ void check(ConfigReader& r, const GuidedMatchingConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, KeyframeConfig& c) {
+static void fields(Visitor& v, KeyframeConfig& c) {
   v.field("min_covisibility", c.min_covisibility);
   v.field("max_translation_m", c.max_translation_m);
   v.field("max_rotation_deg", c.max_rotation_deg);
   v.field("max_frames_between", c.max_frames_between);
-  v.field("max_new_features", c.max_new_features);
-  v.field("pose_edge_below_measurements", c.pose_edge_below_measurements);
-  v.field("min_new_feature_distance_m", c.min_new_feature_distance_m);
   v.field("reuse_on_revisit", c.reuse_on_revisit);
   v.field("revisit_max_translation_m", c.revisit_max_translation_m);
   v.field("revisit_max_rotation_deg", c.revisit_max_rotation_deg);
   v.field("revisit_min_covisibility", c.revisit_min_covisibility);
 }
 
-void check(ConfigReader& r, const KeyframeConfig& c) {
+static void check(ConfigReader& r, const KeyframeConfig& c) {
   r.require(c.min_covisibility >= 0.0 && c.min_covisibility <= 1.0, "min_covisibility",
             "in [0, 1]");
   r.require(c.max_translation_m > 0.0, "max_translation_m", "> 0");
   r.require(c.max_rotation_deg > 0.0, "max_rotation_deg", "> 0");
   r.require(c.max_frames_between >= 1, "max_frames_between", ">= 1");
-  r.require(c.max_new_features >= 0, "max_new_features", ">= 0");
-  r.require(c.pose_edge_below_measurements >= 0, "pose_edge_below_measurements", ">= 0");
-  r.require(c.min_new_feature_distance_m >= 0.0, "min_new_feature_distance_m", ">= 0");
   r.require(c.revisit_max_translation_m >= 0.0, "revisit_max_translation_m", ">= 0");
   r.require(c.revisit_max_rotation_deg >= 0.0, "revisit_max_rotation_deg", ">= 0");
   r.require(c.revisit_min_covisibility >= 0.0 && c.revisit_min_covisibility <= 1.0,
             "revisit_min_covisibility", "in [0, 1]");
 }
 
+template <typename Visitor>
+static void fields(Visitor& v, KeyframeBuilderConfig& c) {
+  v.field("max_new_features", c.max_new_features);
+  v.field("pose_edge_below_measurements", c.pose_edge_below_measurements);
+  v.field("min_new_feature_distance_m", c.min_new_feature_distance_m);
+}
+
+static void check(ConfigReader& r, const KeyframeBuilderConfig& c) {
+  r.require(c.max_new_features >= 0, "max_new_features", ">= 0");
+  r.require(c.pose_edge_below_measurements >= 0, "pose_edge_below_measurements", ">= 0");
+  r.require(c.min_new_feature_distance_m >= 0.0, "min_new_feature_distance_m", ">= 0");
+}
+
 // A descriptor pose's settings, as keys of the section that uses it.
 template <typename Visitor>
-void fields(Visitor& v, DescriptorPoseConfig& c) {
+static void fields(Visitor& v, DescriptorPoseConfig& c) {
   v.field("max_hamming", c.max_hamming);
   v.field("ratio", c.ratio);
   v.field("hypotheses", c.hypotheses);
@@ -149,7 +157,7 @@ void fields(Visitor& v, DescriptorPoseConfig& c) {
   v.field("inlier_distance_m", c.inlier_distance_m);
 }
 
-void check(ConfigReader& r, const DescriptorPoseConfig& c) {
+static void check(ConfigReader& r, const DescriptorPoseConfig& c) {
   r.require(c.max_hamming >= 0 && c.max_hamming <= 256, "max_hamming", "in [0, 256]");
   r.require(c.ratio > 0.0 && c.ratio <= 1.0, "ratio", "in (0, 1]");
   r.require(c.hypotheses >= 1, "hypotheses", ">= 1");
@@ -158,18 +166,19 @@ void check(ConfigReader& r, const DescriptorPoseConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, RelocalizationConfig& c) {
+static void fields(Visitor& v, RelocalizationConfig& c) {
   v.field("enabled", c.enabled);
   fields(v, c.search);
 }
 
-void check(ConfigReader& r, const RelocalizationConfig& c) {
+static void check(ConfigReader& r, const RelocalizationConfig& c) {
   check(r, c.search);
 }
 
 template <typename Visitor>
-void fields(Visitor& v, LoopClosureConfig& c) {
+static void fields(Visitor& v, LoopClosureConfig& c) {
   v.field("enabled", c.enabled);
+  v.field("threaded", c.threaded);
   v.field("vocabulary_words", c.vocabulary_words);
   v.field("training_keyframes", c.training_keyframes);
   v.field("min_keyframe_gap", c.min_keyframe_gap);
@@ -179,7 +188,7 @@ void fields(Visitor& v, LoopClosureConfig& c) {
   fields(v, c.verification);
 }
 
-void check(ConfigReader& r, const LoopClosureConfig& c) {
+static void check(ConfigReader& r, const LoopClosureConfig& c) {
   r.require(c.vocabulary_words >= 2, "vocabulary_words", ">= 2");
   r.require(c.training_keyframes >= 1, "training_keyframes", ">= 1");
   r.require(c.min_keyframe_gap >= 1, "min_keyframe_gap", ">= 1");
@@ -191,38 +200,26 @@ void check(ConfigReader& r, const LoopClosureConfig& c) {
 }
 
 template <typename Visitor>
-void fields(Visitor& v, BlurGatingConfig& c) {
+static void fields(Visitor& v, BlurGatingConfig& c) {
   v.field("enabled", c.enabled);
   v.field("min_relative_sharpness", c.min_relative_sharpness);
   v.field("window_frames", c.window_frames);
   v.field("max_deferred_frames", c.max_deferred_frames);
 }
 
-void check(ConfigReader& r, const BlurGatingConfig& c) {
+static void check(ConfigReader& r, const BlurGatingConfig& c) {
   r.require(c.min_relative_sharpness >= 0.0 && c.min_relative_sharpness <= 1.0,
             "min_relative_sharpness", "in [0, 1]");
   r.require(c.window_frames >= 1, "window_frames", ">= 1");
   r.require(c.max_deferred_frames >= 0, "max_deferred_frames", ">= 0");
 }
 
-// Reads (or emits) one section and checks its ranges.
+// Reads one section and checks its ranges.
 template <typename Config>
-void load_section(ConfigReader& parent, const std::string& key, Config& c) {
-  ConfigReader r = parent.section(key);
-  fields(r, c);
-  check(r, c);
-  r.reject_unknown_keys();
+static void load_section(ConfigReader& parent, const std::string& key, Config& c) {
+  ConfigReader reader = read_section(parent, key, c);
+  check(reader, c);
 }
-
-template <typename Config>
-void emit_section(YAML::Emitter& e, const std::string& key, Config c) {
-  e << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
-  YamlFieldEmitter emitter(e);
-  fields(emitter, c);
-  e << YAML::EndMap;
-}
-
-}  // namespace
 
 Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   std::vector<std::string> errors;
@@ -235,6 +232,7 @@ Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   load_section(r, "refinement", config.frontend.refinement);
   load_section(r, "matching", config.frontend.matching);
   load_section(r, "keyframes", config.frontend.keyframes);
+  load_section(r, "keyframe_builder", config.frontend.keyframe_builder);
   load_section(r, "relocalization", config.frontend.relocalization);
   load_section(r, "blur_gating", config.frontend.blur_gating);
   load_section(r, "loop_closure", config.frontend.loop_closure);
@@ -256,15 +254,16 @@ std::string SlamConfig::to_yaml() const {
   YAML::Emitter e;
   e << YAML::BeginMap;
   e << YAML::Key << "seed" << YAML::Value << frontend.seed;
-  emit_section(e, "tracker", frontend.tracker);
-  emit_section(e, "depth", frontend.depth);
-  emit_section(e, "ransac", frontend.ransac);
-  emit_section(e, "refinement", frontend.refinement);
-  emit_section(e, "matching", frontend.matching);
-  emit_section(e, "keyframes", frontend.keyframes);
-  emit_section(e, "relocalization", frontend.relocalization);
-  emit_section(e, "blur_gating", frontend.blur_gating);
-  emit_section(e, "loop_closure", frontend.loop_closure);
+  emit_section(e, "tracker", frontend.tracker, YAML::Flow);
+  emit_section(e, "depth", frontend.depth, YAML::Flow);
+  emit_section(e, "ransac", frontend.ransac, YAML::Flow);
+  emit_section(e, "refinement", frontend.refinement, YAML::Flow);
+  emit_section(e, "matching", frontend.matching, YAML::Flow);
+  emit_section(e, "keyframes", frontend.keyframes, YAML::Flow);
+  emit_section(e, "keyframe_builder", frontend.keyframe_builder, YAML::Flow);
+  emit_section(e, "relocalization", frontend.relocalization, YAML::Flow);
+  emit_section(e, "blur_gating", frontend.blur_gating, YAML::Flow);
+  emit_section(e, "loop_closure", frontend.loop_closure, YAML::Flow);
   e << YAML::EndMap;
   return std::string(e.c_str()) + "\nbackend: " + backend.to_string();
 }

@@ -1,12 +1,39 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "common/result.hpp"
 #include "slam_server/core/backend.hpp"
-#include "slam_server/core/frontend.hpp"
+#include "slam_server/core/depth_noise_model.hpp"
+#include "slam_server/core/depth_sampler.hpp"
+#include "slam_server/core/feature_map.hpp"
+#include "slam_server/core/keyframe_builder.hpp"
+#include "slam_server/core/keyframe_policy.hpp"
+#include "slam_server/core/loop_closer.hpp"
+#include "slam_server/core/map_localizer.hpp"
+#include "slam_server/core/pose_refinement.hpp"
+#include "slam_server/core/rigid_estimation.hpp"
+#include "slam_server/core/tracker.hpp"
 
 namespace rgbd::slam {
+
+// The sections of the stages before the back-end, as the YAML file has them
+// (one section each; a stage takes the sections it uses).
+struct FrontendConfig {
+  TrackerConfig tracker;                   // Tracker
+  DepthConfig depth;                       // Tracker
+  RansacConfig ransac;                     // Tracker (VO), MapLocalizer, LoopCloser
+  PoseRefinementConfig refinement;         // MapLocalizer
+  GuidedMatchingConfig matching;           // MapLocalizer
+  RelocalizationConfig relocalization;     // MapLocalizer
+  KeyframeConfig keyframes;                // KeyframePolicy
+  BlurGatingConfig blur_gating;            // KeyframePolicy
+  KeyframeBuilderConfig keyframe_builder;  // KeyframeBuilder
+  LoopClosureConfig loop_closure;          // LoopCloser
+  DepthNoiseConfig noise;                  // = backend.depth_noise
+  uint32_t seed = 42;
+};
 
 // Every setting of the SLAM core, one struct per component, with defaults
 // that serve all sequences (no per-sequence tuning).

@@ -2,6 +2,8 @@
 
 #include <deque>
 #include <memory>
+#include <optional>
+#include <random>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -10,12 +12,19 @@
 #include "common/timing.hpp"
 #include "common/types.hpp"
 #include "slam_server/core/backend.hpp"
-#include "slam_server/core/frontend.hpp"
+#include "slam_server/core/frame_result.hpp"
+#include "slam_server/core/keyframe_builder.hpp"
+#include "slam_server/core/keyframe_policy.hpp"
+#include "slam_server/core/loop_closer.hpp"
+#include "slam_server/core/map_localizer.hpp"
 #include "slam_server/core/slam_config.hpp"
+#include "slam_server/core/tracker.hpp"
+#include "slam_server/core/tracking_map.hpp"
+#include "slam_server/core/tracks.hpp"
 
 namespace rgbd::slam {
 
-// Counters of one run, printed at the end and published as status later.
+// Counters of one run, printed at the end and published as status.
 struct PipelineCounters {
   uint64_t frames = 0;
   uint64_t keyframes = 0;
@@ -29,12 +38,15 @@ struct PipelineCounters {
   uint64_t revisits = 0;            // keyframes not made: the frame revisited an existing one
   uint64_t blurred = 0;             // frames below the blur gate
   uint64_t deferred_keyframes = 0;  // frames that needed a keyframe and were too blurred
-  uint64_t loop_closures = 0;       // keyframes that closed a loop by appearance
+  uint64_t loop_closures = 0;       // loops closed by appearance (the loop closer's thread)
   uint64_t snapshots_applied = 0;
 };
 
-// The SLAM pipeline object: front-end on the caller's thread, back-end in its
-// own thread. Feed frames in order with process(); finish() runs the final
+// The SLAM pipeline (DESIGN.md, "Stages of the SLAM server"): on the
+// caller's thread the tracker, the map localizer, the keyframe policy and
+// the keyframe builder; the back-end and the loop closer each in a thread of
+// their own (or sequential, for deterministic tests). Feed frames in order
+// with process(); finish() drains the loop closer and runs the final
 // optimization; trajectory() then holds a pose for every processed frame:
 // its keyframe's optimized pose times the front-end's relative motion.
 class SlamPipeline {
@@ -44,10 +56,14 @@ class SlamPipeline {
   // (about 130 bytes instead of 350 for a long-running server).
   SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera,
                bool keep_frame_results = false);
+  ~SlamPipeline();
+  SlamPipeline(const SlamPipeline&) = delete;
+  SlamPipeline& operator=(const SlamPipeline&) = delete;
 
   // One frame (colour + registered depth); returns the front-end's view.
   FrameResult process(const RgbdFrame& frame);
-  // Drains the back-end and runs its final solve. Idempotent.
+  // Drains the loop closer and the back-end and runs the final solve.
+  // Idempotent.
   Status finish();
 
   // Poses of every processed frame with the newest optimized keyframes.
@@ -59,11 +75,46 @@ class SlamPipeline {
   std::shared_ptr<const MapSnapshot> latest_snapshot() const { return backend_.latest(); }
   // Every frame's FrameResult; empty unless keep_frame_results.
   const std::vector<FrameResult>& frame_results() const { return results_; }
-  const PipelineCounters& counters() const { return counters_; }
-  const StageTimings& frontend_timings() const { return frontend_.timings(); }
+  PipelineCounters counters() const;
+  // The tracking thread's stages; frontend.frame is a frame's whole time.
+  const StageTimings& frontend_timings() const { return timings_; }
+  const StageTimings& loop_timings() const { return loop_closer_.timings(); }
   BackendStats backend_stats() const { return backend_.stats(); }
+  std::vector<LoopRecord> loops() const { return loop_closer_.loops(); }
+  LoopCloserStats loop_stats() const { return loop_closer_.stats(); }
 
  private:
+  // What the tracking thread's stages make of one frame.
+  struct FrameOutput {
+    FrameResult result;
+    std::optional<KeyframeUpdate> keyframe;     // for the back-end
+    std::optional<LoopKeyframe> loop_keyframe;  // for the loop closer, once accepted
+  };
+  // The keyframe the frames hang off, and the previous frame relative to it.
+  struct Reference {
+    KeyframeId id = 0;
+    std::vector<FeatureId> features;  // its features the frames are expected to see
+    Pose T_kf_previous = Pose::Identity();
+  };
+  FrameOutput track_frame(const RgbdFrame& frame);
+  void apply_newest_snapshot();
+  // After VO and the map both failed.
+  void recover(const RgbdFrame& frame, const PreparedFrame& prepared, const DepthSampler& depth,
+               Localization& at, FrameResult& result);
+  // A keyframe is needed: guided matching, then a revisit or a new keyframe.
+  void take_keyframe(const RgbdFrame& frame, const PreparedFrame& prepared,
+                     const DepthSampler& depth, Localization& at, FrameOutput& out);
+  // A blurred frame defers its keyframe; too few tracks are topped up.
+  void defer_keyframe(const RgbdFrame& frame, const PreparedFrame& prepared,
+                      const DepthSampler& depth, Localization& at);
+  void make_keyframe(const RgbdFrame& frame, const FrameKeypointSet& keypoints,
+                     const DepthSampler& depth, FrameOutput& out);
+  void revisit_keyframe(KeyframeId id, const FrameKeypointSet& keypoints, const DepthSampler& depth,
+                        FrameResult& result);
+  void hand_over(FrameOutput& out);
+  void count(const FrameResult& result);
+  void record_pose(const FrameResult& result);
+
   // What trajectory() needs of a frame: its keyframe and the poses relative
   // to it and (when the keyframe is unknown to the back-end) in the world.
   struct FramePose {
@@ -75,8 +126,25 @@ class SlamPipeline {
   static Pose pose_in(const MapSnapshot* snapshot, KeyframeId reference, const Pose& T_kf_cam,
                       const Pose& T_world_cam);
 
-  Frontend frontend_;
+  const FrontendConfig config_;
+  StageTimings timings_;
+  // The tracking thread's random stream, one for every stage it runs, so
+  // that a run is reproducible from one seed.
+  std::mt19937 rng_;
+  Tracker tracker_;
+  MapLocalizer localizer_;
+  KeyframePolicy policy_;
+  KeyframeBuilder builder_;
   Backend backend_;
+  LoopCloser loop_closer_;  // after backend_: it hands loops to it until it finishes
+
+  // The data the stages pass along from frame to frame.
+  Tracks tracks_;
+  TrackingMap map_;
+  Reference reference_;
+  Pose T_world_previous_ = Pose::Identity();
+  bool initialized_ = false;
+
   bool keep_frame_results_;
   std::deque<FramePose> poses_;  // a deque: no doubling reserve over hours of frames
   std::vector<FrameResult> results_;

@@ -70,7 +70,7 @@ const Lap& lap() {
 struct LapRun {
   double ate_rmse_m = 0.0;
   PipelineCounters counters;
-  std::vector<FrameResult> loops;
+  std::vector<LoopRecord> loops;
 };
 
 LapRun run(const Lap& l, bool loop_closure) {
@@ -87,8 +87,7 @@ LapRun run(const Lap& l, bool loop_closure) {
   LapRun r;
   for (const RgbdFrame& f : l.frames) pipeline.process(f);
   EXPECT_TRUE(pipeline.finish().ok());
-  for (const FrameResult& f : pipeline.frame_results())
-    if (f.loop_closed) r.loops.push_back(f);
+  r.loops = pipeline.loops();
   r.counters = pipeline.counters();
   auto ate = eval::evaluate_ate(l.groundtruth, pipeline.trajectory());
   EXPECT_TRUE(ate.ok()) << ate.error();
@@ -117,10 +116,10 @@ TEST(LoopClosure, TheLapsEndIsTiedToItsStartAndTheTrajectoryImproves) {
   EXPECT_EQ(with.counters.lost, 0u);
   // The first loop closes near the end of the lap (255 frames at 7.5 Hz),
   // onto one of the first keyframes.
-  const FrameResult& first = with.loops.front();
+  const LoopRecord& first = with.loops.front();
   EXPECT_GT(first.sequence, 200u);
   EXPECT_LT(first.loop_keyframe, 10u);
-  EXPECT_GE(first.loop_inliers, 40);
+  EXPECT_GE(first.inliers, 40);
   EXPECT_LT(with.ate_rmse_m, 0.8 * without.ate_rmse_m);
 }
 

@@ -26,7 +26,7 @@ TEST(SlamConfig, RejectsUnknownKeysAndBadRanges) {
   EXPECT_NE(bad.error().find("ransac.inlier_distance_m"), std::string::npos) << bad.error();
   EXPECT_NE(bad.error().find("tracker.lk_window_px"), std::string::npos) << bad.error();
 
-  auto wrong_type = SlamConfig::from_yaml(YAML::Load("keyframes: {max_new_features: many}"));
+  auto wrong_type = SlamConfig::from_yaml(YAML::Load("keyframe_builder: {max_new_features: many}"));
   EXPECT_FALSE(wrong_type.ok());
 
   EXPECT_FALSE(SlamConfig::load("/nonexistent/slam.yaml").ok());

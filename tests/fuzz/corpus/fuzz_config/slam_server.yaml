@@ -51,9 +51,6 @@ keyframes:
   max_translation_m: 0.1
   max_rotation_deg: 8
   max_frames_between: 15
-  max_new_features: 500
-  pose_edge_below_measurements: 80
-  min_new_feature_distance_m: 0.01
 
 backend:
   threaded: true               # solve in the back-end thread (false: inside the front-end call)

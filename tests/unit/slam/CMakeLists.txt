@@ -5,3 +5,10 @@ rgbd_add_test(slam_core_test
   LIBS rgbd_slam_core rgbd_sources rgbd_trajectory_eval
   LABELS unit)
 target_compile_definitions(slam_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The stages of the pipeline, each on plain data (no pipeline around it).
+rgbd_add_test(slam_stages_test
+  SOURCES tracker_test.cpp map_localizer_test.cpp keyframe_policy_test.cpp
+          keyframe_builder_test.cpp loop_closer_test.cpp
+  LIBS rgbd_slam_core rgbd_sources
+  LABELS unit)

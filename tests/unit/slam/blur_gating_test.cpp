@@ -47,6 +47,7 @@ const WalkingFrames& tripod95() {
 std::vector<FrameResult> run(const WalkingFrames& w, bool gating) {
   SlamConfig config;
   config.backend.threaded = false;
+  config.frontend.loop_closure.threaded = false;
   config.frontend.blur_gating.enabled = gating;
   SlamPipeline pipeline(config, w.camera, true);
   for (const RgbdFrame& f : w.frames) pipeline.process(f);
@@ -113,6 +114,7 @@ TEST(BlurGating, TheAgentsScoreIsUsedWhenTheFrameCarriesOne) {
   ASSERT_GE(w.frames.size(), 40u);
   SlamConfig config;
   config.backend.threaded = false;
+  config.frontend.loop_closure.threaded = false;
   SlamPipeline pipeline(config, w.camera, true);
   for (size_t i = 0; i < 40; ++i) {
     RgbdFrame f = w.frames[i];

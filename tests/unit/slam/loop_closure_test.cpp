@@ -76,6 +76,7 @@ struct LapRun {
 LapRun run(const Lap& l, bool loop_closure) {
   SlamConfig config;
   config.backend.threaded = false;
+  config.frontend.loop_closure.threaded = false;
   // Sequential solves (deterministic) after every keyframe dominate the
   // test's time; fewer iterations each, the final solve converges.
   config.backend.optimizer.max_iterations = 5;

@@ -41,6 +41,7 @@ Sequence desk(size_t frames) {
 SlamConfig deterministic_config() {
   SlamConfig config;
   config.backend.threaded = false;
+  config.frontend.loop_closure.threaded = false;
   return config;
 }
 

@@ -18,6 +18,7 @@ TEST(TrackingLoss, BlankFramesAreReportedAndTrackingRecovers) {
   ASSERT_TRUE(source.ok()) << source.error();
   SlamConfig config;
   config.backend.threaded = false;  // deterministic
+  config.frontend.loop_closure.threaded = false;
   SlamPipeline pipeline(config, (*source)->camera(), /*keep_frame_results=*/true);
 
   constexpr uint64_t kFirstBlank = 25, kLastBlank = 27;

@@ -193,6 +193,46 @@ TEST(Backend, RejectsInconsistentUpdates) {
   EXPECT_FALSE(backend.submit(d.updates[2]).ok());  // after finish
 }
 
+// A loop from the loop closer's thread: between known keyframes of known
+// features, merged after the keyframes and counted in the snapshots.
+TEST(Backend, TakesLoopsBetweenKnownKeyframesAndCountsThemInTheSnapshot) {
+  for (bool threaded : {false, true}) {
+    const Data d = make_data();
+    Backend backend(test_config(threaded));
+    for (const auto& u : d.updates) ASSERT_TRUE(backend.submit(u).ok());
+    const KeyframeId last = d.updates.back().keyframe.id;
+    const GraphFeature& old_feature = d.updates[0].new_features.at(0);
+    LoopConstraint loop;
+    loop.keyframe = last;
+    loop.loop_keyframe = 0;
+    loop.measurements.push_back(
+        {last, old_feature.id, d.world.T_world_kf[last].inverse() * d.world.p_world[old_feature.id],
+         Eigen::Matrix3d::Identity() * 1e4});
+    loop.edge = {0, last, d.world.T_world_kf[0].inverse() * d.world.T_world_kf[last],
+                 Matrix6d::Identity() * 1e4};
+
+    LoopConstraint unknown_keyframe = loop;
+    unknown_keyframe.edge.to = 999;
+    EXPECT_FALSE(backend.submit_loop(unknown_keyframe).ok());
+    LoopConstraint unknown_feature = loop;
+    unknown_feature.measurements[0].feature = 100000;
+    EXPECT_FALSE(backend.submit_loop(unknown_feature).ok());
+    LoopConstraint not_finite = loop;
+    not_finite.edge.T_from_to.translation().x() = std::nan("");
+    EXPECT_FALSE(backend.submit_loop(not_finite).ok());
+    EXPECT_EQ(backend.stats().rejected, 3u);
+
+    size_t measurements = 0;
+    for (const auto& u : d.updates) measurements += u.measurements.size();
+    ASSERT_TRUE(backend.submit_loop(loop).ok());
+    ASSERT_TRUE(backend.finish().ok());
+    EXPECT_EQ(backend.latest()->loops, 1u) << (threaded ? "threaded" : "sequential");
+    EXPECT_EQ(backend.stats().loops, 1u);
+    EXPECT_EQ(backend.graph().measurements.size(), measurements + 1);
+    EXPECT_FALSE(backend.submit_loop(loop).ok());  // after finish
+  }
+}
+
 TEST(Backend, DestructorFinishesAThreadedBackend) {
   const Data d = make_data();
   auto backend = std::make_unique<Backend>(test_config(true));

@@ -1,11 +1,16 @@
 include(GoogleTest)
 
-# rgbd_add_test(<name> SOURCES <files...> LIBS <targets...> [LABELS <label>] [SERIAL])
+# rgbd_add_test(<name> SOURCES <files...> LIBS <targets...> [LABELS <label>] [SERIAL]
+#               [QUICK [QUICK_EXCEPT <regex>]])
 # One GoogleTest executable, registered with CTest test by test. One label
 # only: gtest_discover_tests splits a list into separate property arguments,
-# and the next property (RUN_SERIAL) is then silently lost.
+# and the next property (RUN_SERIAL) is then silently lost. QUICK adds the
+# label `quick` (the edit-compile loop: `ctest -L quick`, every test under
+# about 2 s) to each discovered test, except those whose name matches
+# QUICK_EXCEPT; it is applied after discovery by a CTest include file of its
+# own, which sets both labels at once.
 function(rgbd_add_test name)
-  cmake_parse_arguments(ARG "SERIAL" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL;QUICK" "QUICK_EXCEPT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main GTest::gmock)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
@@ -21,8 +26,18 @@ function(rgbd_add_test name)
   if(ARG_SERIAL)
     set(serial TRUE)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}"
-                                                                RUN_SERIAL ${serial})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS
+                       PROPERTIES LABELS "${ARG_LABELS}" RUN_SERIAL ${serial})
+  if(ARG_QUICK)
+    set(script "${CMAKE_CURRENT_BINARY_DIR}/${name}_quick.cmake")
+    file(WRITE "${script}"
+         "foreach(test IN LISTS ${name}_TESTS)\n"
+         "  if(\"${ARG_QUICK_EXCEPT}\" STREQUAL \"\" OR NOT test MATCHES \"${ARG_QUICK_EXCEPT}\")\n"
+         "    set_tests_properties(\"\${test}\" PROPERTIES LABELS \"${ARG_LABELS};quick\")\n"
+         "  endif()\n"
+         "endforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${script}")
+  endif()
 endfunction()
 
 foreach(area common sources codecs dds wire recording agent eval backend slam node map viewer)

@@ -19,6 +19,7 @@ target_link_libraries(rgbd_common PUBLIC Eigen3::Eigen opencv_core yaml-cpp spdl
 rgbd_set_warnings(rgbd_common)
 
 add_subdirectory(sources)
+add_subdirectory(sim)
 foreach(part codecs dds)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})

@@ -32,7 +32,7 @@ add_library(rgbd_agent_pipeline
   frame_producer.cpp
 )
 target_include_directories(rgbd_agent_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(rgbd_agent_pipeline PUBLIC rgbd_agent rgbd_codecs rgbd_recording rgbd_sources
+target_link_libraries(rgbd_agent_pipeline PUBLIC rgbd_agent rgbd_codecs rgbd_recording rgbd_sim rgbd_sources
                                                  rgbd_common)
 # The default DDS profile file is the checkout's own; --dds-xml overrides it.
 target_compile_definitions(rgbd_agent_pipeline

@@ -1,6 +1,6 @@
 rgbd_add_test(slam_accuracy_test
   SOURCES slam_accuracy_test.cpp
-  LIBS rgbd_slam_core rgbd_sources rgbd_trajectory_eval
+  LIBS rgbd_slam_core rgbd_sim rgbd_sources rgbd_trajectory_eval
   LABELS e2e
   # The back-end thread's timing shapes the result: measure while no other
   # test competes for the two cores.

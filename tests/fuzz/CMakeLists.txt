@@ -50,7 +50,7 @@ rgbd_add_fuzzer(fuzz_recording SOURCES fuzz_recording.cpp LIBS rgbd_recording)
 rgbd_add_fuzzer(fuzz_config
   SOURCES fuzz_config.cpp ${PROJECT_SOURCE_DIR}/sensor_agent/agent_config.cpp
           ${PROJECT_SOURCE_DIR}/clients/viewer/viewer_config.cpp
-  LIBS rgbd_slam_core rgbd_map_core rgbd_sources rgbd_codecs rgbd_common yaml-cpp)
+  LIBS rgbd_slam_core rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs rgbd_common yaml-cpp)
 target_compile_definitions(fuzz_config
   PRIVATE $<TARGET_PROPERTY:rgbd_agent_pipeline,COMPILE_DEFINITIONS>
           $<TARGET_PROPERTY:rgbd_viewer_core,COMPILE_DEFINITIONS>)

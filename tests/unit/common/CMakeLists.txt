@@ -1,5 +1,5 @@
 rgbd_add_test(common_test SOURCES common_test.cpp LIBS rgbd_common LABELS unit)
-rgbd_add_test(sharpness_test SOURCES sharpness_test.cpp LIBS rgbd_common rgbd_sources LABELS unit)
+rgbd_add_test(sharpness_test SOURCES sharpness_test.cpp LIBS rgbd_common rgbd_sim LABELS unit)
 target_compile_definitions(common_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # SIGKILL while the writer of every result file rewrites one (fork): the

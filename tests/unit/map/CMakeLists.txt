@@ -2,21 +2,21 @@
 rgbd_add_test(map_core_test
   SOURCES map_config_test.cpp keyframe_cloud_test.cpp key_update_test.cpp occupancy_map_test.cpp
           map_queries_test.cpp map_files_test.cpp map_resume_test.cpp
-  LIBS rgbd_map_core rgbd_sources rgbd_codecs
+  LIBS rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map)
 target_compile_definitions(map_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Query latency while the worker integrates. Serial: it measures time.
 rgbd_add_test(map_concurrency_test
   SOURCES map_concurrency_test.cpp
-  LIBS rgbd_map_core rgbd_sources rgbd_codecs
+  LIBS rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map
   SERIAL)
 
 # The map service's request handler on plain messages (no DDS entities).
 rgbd_add_test(map_service_test
   SOURCES map_service_test.cpp
-  LIBS rgbd_map_node rgbd_map_core rgbd_sources rgbd_codecs
+  LIBS rgbd_map_node rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map)
 target_compile_definitions(map_service_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -24,7 +24,7 @@ target_compile_definitions(map_service_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_S
 # and the receiver's state machine (rgbd_common, no OctoMap).
 rgbd_add_test(voxel_delta_test
   SOURCES voxel_delta_test.cpp
-  LIBS rgbd_map_core rgbd_sources rgbd_codecs
+  LIBS rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map)
 rgbd_add_test(voxel_mirror_test
   SOURCES voxel_mirror_test.cpp

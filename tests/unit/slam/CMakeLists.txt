@@ -2,6 +2,6 @@ rgbd_add_test(slam_core_test
   SOURCES rigid_estimation_test.cpp pose_refinement_test.cpp guided_matching_test.cpp
           slam_config_test.cpp tracking_loss_test.cpp revisit_test.cpp
           place_recognition_test.cpp blur_gating_test.cpp loop_closure_test.cpp
-  LIBS rgbd_slam_core rgbd_sources rgbd_trajectory_eval
+  LIBS rgbd_slam_core rgbd_sim rgbd_sources rgbd_trajectory_eval
   LABELS unit)
 target_compile_definitions(slam_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

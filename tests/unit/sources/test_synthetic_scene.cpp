@@ -1,4 +1,6 @@
-#include "common/sources/synthetic_scene.hpp"
+#include "common/sim/camera_path.hpp"
+#include "common/sim/sensor_effects.hpp"
+#include "common/sim/synthetic_scene.hpp"
 
 #include <cmath>
 

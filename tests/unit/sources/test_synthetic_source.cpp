@@ -1,4 +1,4 @@
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "tests/unit/sources/frame_suitability.hpp"
 
 #include <chrono>

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "common/sources/tum_folder_writer.hpp"
 #include "tests/test_data.hpp"

@@ -14,7 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/sharpness.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "tests/unit/sources/frame_suitability.hpp"
 
 namespace rgbd {

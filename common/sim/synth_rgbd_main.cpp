@@ -8,7 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_writer.hpp"
 
 int main(int argc, char** argv) {

@@ -1,42 +1,15 @@
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
+#include "common/sim/gait_blur.hpp"
+
 namespace rgbd {
 
-namespace {
-
-// The camera's motion over the exposure of the frame at t_s (centred on it).
-Pose exposure_motion(const CameraPath& path, double t_s) {
-  return path.pose_at(t_s - 0.5 * kWalkExposureS).inverse() *
-         path.pose_at(t_s + 0.5 * kWalkExposureS);
-}
-
-// The blur of a walking frame: the RMS image motion over the exposure,
-// measured on a 16 x 12 view rendered at the frame's pose (the grid
-// image_motion_length samples, so nothing else is cast) and scaled back to
-// the camera's pixels.
-Result<double> exposure_motion_px(const SyntheticScene& scene, const CameraIntrinsics& camera,
-                                  const CameraPath& path, double t_s) {
-  CameraIntrinsics probe = camera;
-  const double scale = camera.width / 16.0;
-  probe.width = 16;
-  probe.height = std::max(1, static_cast<int>(std::lround(camera.height / scale)));
-  probe.fx = camera.fx / scale;
-  probe.fy = camera.fy / scale;
-  probe.cx = (camera.cx + 0.5) / scale - 0.5;
-  probe.cy = (camera.cy + 0.5) / scale - 0.5;
-  RenderOptions options;
-  options.edge_subsamples = 1;
-  auto view = scene.render(probe, path.pose_at(t_s), options);
-  if (!view) return Result<double>::failure(view.error());
-  return scale * image_motion_length(probe, view->depth, camera.depth_units_per_metre,
-                                     exposure_motion(path, t_s));
-}
-
-}  // namespace
+using sim::exposure_motion;
+using sim::exposure_motion_px;
 
 std::vector<std::string> SyntheticSource::scene_names() {
   return {"desk", "rotation", "messor_tripod95", "messor_tripod45", "messor_crawl"};

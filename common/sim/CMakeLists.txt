@@ -6,6 +6,7 @@
 # server's synthetic offline mode, and the tests.
 add_library(rgbd_sim
   camera_path.cpp
+  culling.cpp
   gait_blur.cpp
   motion_blur.cpp
   procedural_texture.cpp

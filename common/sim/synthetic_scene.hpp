@@ -14,6 +14,10 @@
 
 namespace rgbd {
 
+namespace sim {
+struct SceneTextureViews;
+}  // namespace sim
+
 // The synthetic RGB-D world: textured boxes (a room seen from inside, a desk,
 // boxes, wall panels) and a ray-casting renderer over them (the camera paths
 // are in camera_path.hpp, the sensor effects in sensor_effects.hpp). World
@@ -93,6 +97,9 @@ class SyntheticScene {
   // face's texel) that fades in where a face texture is magnified, so that
   // near surfaces keep corners without multi-megabyte textures.
   std::vector<cv::Mat> detail_;
+
+  // The textures as raw memory for the renderer's per-pixel lookups.
+  sim::SceneTextureViews texture_views() const;
 };
 
 // Procedural texture (CV_8UC3, BGR) of width x height texels: multi-octave

@@ -52,6 +52,36 @@ cv::Point fixed_point(double x, double y) {
                    static_cast<int>(std::lround(y * (1 << kShift))));
 }
 
+// A rectangle of half length r about (cx, cy), turned by angle, of a random
+// aspect.
+void fill_rectangle(cv::Mat& tex, Rng& rng, double cx, double cy, double r, double angle,
+                    const cv::Scalar& colour) {
+  const double aspect = rng.uniform(0.25, 1.0);
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const double hx = r, hy = r * aspect;
+  std::vector<cv::Point> pts;
+  for (int k = 0; k < 4; ++k) {
+    const double px = (k == 0 || k == 3 ? -hx : hx), py = (k < 2 ? -hy : hy);
+    pts.push_back(fixed_point(cx + ca * px - sa * py, cy + sa * px + ca * py));
+  }
+  cv::fillConvexPoly(tex, pts, colour, cv::LINE_AA, kShift);
+}
+
+// A polygon of 3-7 corners at jittered angles and radii about (cx, cy).
+void fill_irregular_polygon(cv::Mat& tex, Rng& rng, double cx, double cy, double r, double angle,
+                            const cv::Scalar& colour) {
+  const int n = 3 + rng.below(5);
+  std::vector<cv::Point> pts;
+  for (int k = 0; k < n; ++k) {
+    const double a = angle + 2.0 * kPi * (k + rng.uniform(-0.3, 0.3)) / n;
+    const double rr = r * rng.uniform(0.35, 1.2);
+    pts.push_back(fixed_point(cx + rr * std::cos(a), cy + rr * std::sin(a)));
+  }
+  const cv::Point* poly = pts.data();
+  const int count = n;
+  cv::fillPoly(tex, &poly, &count, 1, colour, cv::LINE_AA, kShift);
+}
+
 void draw_random_shape(cv::Mat& tex, Rng& rng, double size, double base_hue) {
   const double cx = rng.uniform(-size, tex.cols + size);
   const double cy = rng.uniform(-size, tex.rows + size);
@@ -65,26 +95,9 @@ void draw_random_shape(cv::Mat& tex, Rng& rng, double size, double base_hue) {
   const double angle = rng.uniform(0.0, 2.0 * kPi);
   const int kind = rng.below(10);
   if (kind <= 1) {  // rectangle, rotated, any aspect: four sharp corners
-    const double aspect = rng.uniform(0.25, 1.0);
-    const double ca = std::cos(angle), sa = std::sin(angle);
-    const double hx = r, hy = r * aspect;
-    std::vector<cv::Point> pts;
-    for (int k = 0; k < 4; ++k) {
-      const double px = (k == 0 || k == 3 ? -hx : hx), py = (k < 2 ? -hy : hy);
-      pts.push_back(fixed_point(cx + ca * px - sa * py, cy + sa * px + ca * py));
-    }
-    cv::fillConvexPoly(tex, pts, colour, cv::LINE_AA, kShift);
+    fill_rectangle(tex, rng, cx, cy, r, angle, colour);
   } else if (kind <= 3) {  // irregular polygon with 3-7 corners, often concave
-    const int n = 3 + rng.below(5);
-    std::vector<cv::Point> pts;
-    for (int k = 0; k < n; ++k) {
-      const double a = angle + 2.0 * kPi * (k + rng.uniform(-0.3, 0.3)) / n;
-      const double rr = r * rng.uniform(0.35, 1.2);
-      pts.push_back(fixed_point(cx + rr * std::cos(a), cy + rr * std::sin(a)));
-    }
-    const cv::Point* poly = pts.data();
-    const int count = n;
-    cv::fillPoly(tex, &poly, &count, 1, colour, cv::LINE_AA, kShift);
+    fill_irregular_polygon(tex, rng, cx, cy, r, angle, colour);
   } else if (kind <= 5) {  // disc: a blob
     cv::circle(tex, fixed_point(cx, cy), static_cast<int>(r * (1 << kShift)), colour, cv::FILLED,
                cv::LINE_AA, kShift);
@@ -106,6 +119,33 @@ void draw_random_shape(cv::Mat& tex, Rng& rng, double size, double base_hue) {
   }
 }
 
+// A grid of gw x gh random colours within +-amplitude, mostly grey (a
+// shared value per cell plus 30 % per channel).
+cv::Mat random_grid(Rng& rng, int gw, int gh, double amplitude) {
+  cv::Mat grid(gh, gw, CV_32FC3);
+  for (int i = 0; i < gw * gh; ++i) {  // row by row
+    cv::Vec3f& cell = grid.at<cv::Vec3f>(i / gw, i % gw);
+    const float common = static_cast<float>(rng.uniform(-1.0, 1.0));
+    for (int c = 0; c < 3; ++c)
+      cell[c] = static_cast<float>(amplitude * (0.7 * common + 0.3 * rng.uniform(-1, 1)));
+  }
+  return grid;
+}
+
+// One octave of the colour noise (width x height, CV_32FC3): a random grid
+// of cells of that size, upsampled (cubic) and cropped at a random offset so
+// that octaves do not align.
+cv::Mat noise_octave(Rng& rng, int width, int height, double cell, double amplitude) {
+  const int gw = static_cast<int>(std::ceil(width / cell)) + 2;
+  const int gh = static_cast<int>(std::ceil(height / cell)) + 2;
+  const cv::Mat grid = random_grid(rng, gw, gh, amplitude);
+  cv::Mat up;
+  cv::resize(grid, up, cv::Size(), cell, cell, cv::INTER_CUBIC);
+  const int ox = rng.below(std::max(1, up.cols - width));
+  const int oy = rng.below(std::max(1, up.rows - height));
+  return up(cv::Rect(ox, oy, width, height));
+}
+
 }  // namespace
 
 cv::Mat make_procedural_texture(int width, int height, uint64_t seed, double min_feature,
@@ -122,25 +162,8 @@ cv::Mat make_procedural_texture(int width, int height, uint64_t seed, double min
   // that no area is flat even where the shapes leave gaps.
   cv::Mat noise(height, width, CV_32FC3, cv::Scalar::all(0));
   double amplitude = 45.0;
-  for (double cell = 2.0 * max_feature; cell >= 3.0; cell *= 0.5, amplitude *= 0.65) {
-    const int gw = static_cast<int>(std::ceil(width / cell)) + 2;
-    const int gh = static_cast<int>(std::ceil(height / cell)) + 2;
-    cv::Mat grid(gh, gw, CV_32FC3);
-    for (int y = 0; y < gh; ++y) {
-      auto* row = grid.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < gw; ++x) {
-        const float common = static_cast<float>(rng.uniform(-1.0, 1.0));
-        for (int c = 0; c < 3; ++c)
-          row[x][c] = static_cast<float>(amplitude * (0.7 * common + 0.3 * rng.uniform(-1, 1)));
-      }
-    }
-    // Crop a random window of the upsampled grid so octaves do not align.
-    cv::Mat up;
-    cv::resize(grid, up, cv::Size(), cell, cell, cv::INTER_CUBIC);
-    const int ox = rng.below(std::max(1, up.cols - width));
-    const int oy = rng.below(std::max(1, up.rows - height));
-    noise += up(cv::Rect(ox, oy, width, height));
-  }
+  for (double cell = 2.0 * max_feature; cell >= 3.0; cell *= 0.5, amplitude *= 0.65)
+    noise += noise_octave(rng, width, height, cell, amplitude);
   noise += cv::Scalar(base[0], base[1], base[2]);
   cv::Mat tex;
   noise.convertTo(tex, CV_8UC3);

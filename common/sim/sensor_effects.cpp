@@ -14,21 +14,31 @@ namespace rgbd {
 using sim::mix_seed;
 using sim::Rng;
 
+namespace {
+
+// Noise on one depth row, from the row's own stream (so the result does not
+// depend on how rows are split between threads); one draw per pixel, 0
+// pixels included, so a pixel's draw does not depend on the others' depth.
+void add_row_noise(uint16_t* row, int cols, Rng& rng, double depth_units_per_metre,
+                   double sigma_at_1m) {
+  for (int u = 0; u < cols; ++u) {
+    const double n = rng.normal();
+    if (row[u] == 0) continue;
+    const double z = row[u] / depth_units_per_metre;
+    const double noisy = (z + sigma_at_1m * z * z * n) * depth_units_per_metre;
+    row[u] = static_cast<uint16_t>(std::clamp(std::round(noisy), 1.0, 65535.0));
+  }
+}
+
+}  // namespace
+
 void add_depth_noise(cv::Mat& depth, double depth_units_per_metre, double sigma_at_1m,
                      uint64_t seed) {
   if (sigma_at_1m <= 0.0 || depth.empty() || depth.type() != CV_16UC1) return;
   cv::parallel_for_(cv::Range(0, depth.rows), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
-      // One stream per row: the result does not depend on the thread split.
       Rng rng(mix_seed(seed, static_cast<uint64_t>(v)));
-      uint16_t* row = depth.ptr<uint16_t>(v);
-      for (int u = 0; u < depth.cols; ++u) {
-        const double n = rng.normal();
-        if (row[u] == 0) continue;
-        const double z = row[u] / depth_units_per_metre;
-        const double noisy = (z + sigma_at_1m * z * z * n) * depth_units_per_metre;
-        row[u] = static_cast<uint16_t>(std::clamp(std::round(noisy), 1.0, 65535.0));
-      }
+      add_row_noise(depth.ptr<uint16_t>(v), depth.cols, rng, depth_units_per_metre, sigma_at_1m);
     }
   });
 }
@@ -42,16 +52,15 @@ std::vector<Eigen::Vector2d> image_flow_samples(const CameraIntrinsics& camera,
                                                 const Pose& T_prev_cur) {
   std::vector<Eigen::Vector2d> flows;
   flows.reserve(16 * 12);
-  for (int gy = 0; gy < 12; ++gy) {
-    for (int gx = 0; gx < 16; ++gx) {
-      const int u = (2 * gx + 1) * depth.cols / 32, v = (2 * gy + 1) * depth.rows / 24;
-      const uint16_t raw = depth.at<uint16_t>(v, u);
-      if (raw == 0) continue;
-      const Eigen::Vector3d p_prev =
-          T_prev_cur * camera.backproject(u, v, raw / depth_units_per_metre);
-      if (p_prev.z() <= 0.05) continue;
-      flows.push_back(Eigen::Vector2d(u, v) - camera.project(p_prev));
-    }
+  for (int k = 0; k < 16 * 12; ++k) {  // row by row: grid cell (gx, gy)
+    const int gx = k % 16, gy = k / 16;
+    const int u = (2 * gx + 1) * depth.cols / 32, v = (2 * gy + 1) * depth.rows / 24;
+    const uint16_t raw = depth.at<uint16_t>(v, u);
+    if (raw == 0) continue;
+    const Eigen::Vector3d p_prev =
+        T_prev_cur * camera.backproject(u, v, raw / depth_units_per_metre);
+    if (p_prev.z() <= 0.05) continue;
+    flows.push_back(Eigen::Vector2d(u, v) - camera.project(p_prev));
   }
   return flows;
 }

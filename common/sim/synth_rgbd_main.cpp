@@ -11,10 +11,12 @@
 #include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_writer.hpp"
 
-int main(int argc, char** argv) {
-  CLI::App app{"Render a synthetic RGB-D scene into a TUM RGB-D folder"};
-  rgbd::SyntheticSource::Options options;
-  std::string out_dir;
+namespace {
+
+// The options of the command line; returns --frames (unset: the scene's own
+// length).
+CLI::Option* add_options(CLI::App& app, rgbd::SyntheticSource::Options& options,
+                         std::string& out_dir, bool& quiet) {
   std::string scenes;
   for (const auto& name : rgbd::SyntheticSource::scene_names())
     scenes += (scenes.empty() ? "" : ", ") + name;
@@ -42,9 +44,12 @@ int main(int argc, char** argv) {
                  "(0 = off)")
       ->check(CLI::Range(0.0, 4.0))
       ->capture_default_str();
-  bool quiet = false;
   app.add_flag("--quiet", quiet, "no progress display");
-  // The walking scenes' gaits, from the code that moves them.
+  return frames_option;
+}
+
+// The walking scenes' gaits, from the code that moves them (the help's footer).
+std::string walking_scenes_table() {
   std::string walks =
       "Walking scenes (Messor II hexapod, camera 0.40 m high on a 0.25 m mast, tilted down 20 "
       "deg, laps around a 1.4 m square on a 2 x 2 m mockup):\n"
@@ -60,7 +65,36 @@ int main(int argc, char** argv) {
                   g.pitch_deg, g.roll_deg, g.vibration_deg, g.vibration_hz);
     walks += row;
   }
-  app.footer(walks);
+  return walks;
+}
+
+// Writes every frame of the source (progress on stderr unless quiet);
+// counts them in done. Fails on a bad frame or a failed write.
+rgbd::Status write_frames(rgbd::SyntheticSource& source, rgbd::TumFolderWriter& writer,
+                          size_t frames, bool quiet, size_t& done) {
+  for (;;) {
+    rgbd::SourceItem item = source.next();
+    if (item.kind == rgbd::SourceItem::Kind::kEnd) return rgbd::Status::success();
+    if (item.kind == rgbd::SourceItem::Kind::kBadFrame) return rgbd::Status::failure(item.error);
+    rgbd::Status s = writer.write(item.frame);
+    if (!s) return s;
+    ++done;
+    if (quiet || !(done % 10 == 0 || done == frames)) continue;
+    std::fprintf(stderr, "\r  frame %zu / %zu (%3.0f %%)", done, frames,
+                 100.0 * static_cast<double>(done) / static_cast<double>(frames));
+    std::fflush(stderr);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Render a synthetic RGB-D scene into a TUM RGB-D folder"};
+  rgbd::SyntheticSource::Options options;
+  std::string out_dir;
+  bool quiet = false;
+  CLI::Option* frames_option = add_options(app, options, out_dir, quiet);
+  app.footer(walking_scenes_table());
   CLI11_PARSE(app, argc, argv);
   if (frames_option->count() == 0)
     options.frames = rgbd::SyntheticSource::default_frames(options.scene);
@@ -82,26 +116,8 @@ int main(int argc, char** argv) {
 
   const auto start = std::chrono::steady_clock::now();
   size_t done = 0;
-  for (;;) {
-    rgbd::SourceItem item = (*source)->next();
-    if (item.kind == rgbd::SourceItem::Kind::kEnd) break;
-    if (item.kind == rgbd::SourceItem::Kind::kBadFrame) {
-      std::cerr << "\nsynth_rgbd: " << item.error << "\n";
-      return 1;
-    }
-    rgbd::Status s = (*writer)->write(item.frame);
-    if (!s) {
-      std::cerr << "\nsynth_rgbd: " << s.error() << "\n";
-      return 1;
-    }
-    ++done;
-    if (!quiet && (done % 10 == 0 || done == options.frames)) {
-      std::fprintf(stderr, "\r  frame %zu / %zu (%3.0f %%)", done, options.frames,
-                   100.0 * static_cast<double>(done) / static_cast<double>(options.frames));
-      std::fflush(stderr);
-    }
-  }
-  rgbd::Status s = (*writer)->finish((*source)->groundtruth());
+  rgbd::Status s = write_frames(**source, **writer, options.frames, quiet, done);
+  if (s) s = (*writer)->finish((*source)->groundtruth());
   if (!s) {
     std::cerr << "\nsynth_rgbd: " << s.error() << "\n";
     return 1;

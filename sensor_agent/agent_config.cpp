@@ -5,7 +5,7 @@
 
 #include "common/camera.hpp"
 #include "common/config.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 
 #ifndef RGBD_AGENT_DEFAULT_DDS_XML
 #error "RGBD_AGENT_DEFAULT_DDS_XML must name deploy/dds/one_host.xml (set by CMake)"

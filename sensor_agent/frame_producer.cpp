@@ -6,7 +6,7 @@
 
 #include "common/logging.hpp"
 #include "common/sharpness.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "sensor_agent/openni2_source.hpp"
 #include "sensor_agent/recording/recording.hpp"

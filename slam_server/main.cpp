@@ -15,7 +15,7 @@
 #include "common/file_io.hpp"
 #include "common/logging.hpp"
 #include "common/sources/prefetching_source.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "common/tum_io.hpp"
 #include "slam_server/core/slam_pipeline.hpp"

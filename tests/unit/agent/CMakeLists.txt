@@ -3,16 +3,16 @@
 rgbd_add_test(test_openni2_source
   SOURCES test_openni2_source.cpp
   LIBS rgbd_agent
-  LABELS unit)
+  LABELS unit QUICK)
 
 
 # The agent's logic without DDS: configuration, producer, pacing, counters.
-rgbd_add_test(agent_config_test SOURCES agent_config_test.cpp LIBS rgbd_agent_pipeline LABELS unit)
+rgbd_add_test(agent_config_test SOURCES agent_config_test.cpp LIBS rgbd_agent_pipeline LABELS unit QUICK)
 target_compile_definitions(agent_config_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-rgbd_add_test(agent_runner_test SOURCES agent_runner_test.cpp LIBS rgbd_agent_pipeline LABELS unit)
+rgbd_add_test(agent_runner_test SOURCES agent_runner_test.cpp LIBS rgbd_agent_pipeline LABELS unit QUICK QUICK_EXCEPT "RecordedPaceGoesOnWithoutTheConsumer")
 
 # The sensor_agent executable's command line (never reaches DDS).
-rgbd_add_test(agent_cli_test SOURCES agent_cli_test.cpp LIBS rgbd_agent_pipeline LABELS unit)
+rgbd_add_test(agent_cli_test SOURCES agent_cli_test.cpp LIBS rgbd_agent_pipeline LABELS unit QUICK)
 target_compile_definitions(agent_cli_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(agent_cli_test sensor_agent)
 

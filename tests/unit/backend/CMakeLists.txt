@@ -6,7 +6,7 @@ rgbd_add_test(backend_tests
     depth_noise_model_test.cpp
     graph_optimizer_test.cpp
   LIBS rgbd_slam_core Ceres::ceres
-  LABELS unit)
+  LABELS unit QUICK)
 
 # A few seconds: solve time at 200 keyframes / 5000 points.
 rgbd_add_test(backend_scale_tests

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 
 namespace rgbd {
 namespace {

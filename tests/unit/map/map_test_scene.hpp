@@ -19,7 +19,7 @@
 
 #include "common/codecs/encoded_frame.hpp"
 #include "common/slam_records.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "map_server/core/map_config.hpp"
 #include "map_server/core/occupancy_map.hpp"
 

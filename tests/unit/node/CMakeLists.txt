@@ -1,5 +1,5 @@
 rgbd_add_test(frame_intake_test SOURCES frame_intake_test.cpp LIBS rgbd_slam_node rgbd_codecs
-              LABELS node)
+              LABELS node QUICK)
 
 # A real slam_server process on a private domain (one host).
 rgbd_add_test(slam_node_process_test SOURCES slam_node_process_test.cpp

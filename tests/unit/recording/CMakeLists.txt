@@ -3,4 +3,4 @@
 rgbd_add_test(recording_test
   SOURCES recording_test.cpp
   LIBS rgbd_recording rgbd_recording_proto rgbd_codecs rgbd_sources
-  LABELS agent)
+  LABELS agent QUICK)

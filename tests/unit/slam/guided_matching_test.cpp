@@ -4,7 +4,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 
 namespace rgbd::slam {
 namespace {

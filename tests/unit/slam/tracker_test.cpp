@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "slam_server/core/frame_result.hpp"
 
 namespace rgbd::slam {

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/eval/trajectory_eval.hpp"
-#include "common/sources/synthetic_source.hpp"
+#include "common/sim/synthetic_source.hpp"
 #include "slam_server/core/slam_pipeline.hpp"
 
 namespace rgbd::slam {

@@ -6,10 +6,10 @@ find_package(nlohmann_json 3.10 REQUIRED)
 rgbd_add_test(viewer_model_test
   SOURCES viewer_config_test.cpp viewer_model_test.cpp
   LIBS rgbd_viewer_core nlohmann_json::nlohmann_json
-  LABELS unit)
+  LABELS unit QUICK)
 target_compile_definitions(viewer_model_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 rgbd_add_test(web_server_test
   SOURCES web_server_test.cpp
   LIBS rgbd_web_server Boost::headers nlohmann_json::nlohmann_json
-  LABELS unit)
+  LABELS unit QUICK QUICK_EXCEPT "FallsBehind")

@@ -18,30 +18,27 @@ struct WalkingFrames {
   std::vector<double> blur_px;  // the renderer's blur length per frame
 };
 
-// The first 4 s (6 steps) of the tripod gait at 95 % speed.
-const WalkingFrames& tripod95() {
-  static const WalkingFrames walk = [] {
-    WalkingFrames w;
-    SyntheticSource::Options options;
-    options.scene = "messor_tripod95";
-    options.frames = 120;
-    options.seed = 7;
-    options.noise = 0.002;
-    auto source = SyntheticSource::open(options);
-    EXPECT_TRUE(source.ok()) << source.error();
-    if (!source.ok()) return w;
-    w.camera = (*source)->camera();
-    for (size_t i = 0; i < options.frames; ++i) {
-      auto blur = (*source)->blur_px(i);
-      SourceItem item = (*source)->next();
-      EXPECT_TRUE(blur.ok() && item.kind == SourceItem::Kind::kFrame);
-      if (!blur.ok() || item.kind != SourceItem::Kind::kFrame) break;
-      w.blur_px.push_back(*blur);
-      w.frames.push_back(std::move(item.frame));
-    }
-    return w;
-  }();
-  return walk;
+// The first frames of the tripod gait at 95 % speed (120: 4 s, 6 steps).
+WalkingFrames tripod95(size_t frames) {
+  WalkingFrames w;
+  SyntheticSource::Options options;
+  options.scene = "messor_tripod95";
+  options.frames = frames;
+  options.seed = 7;
+  options.noise = 0.002;
+  auto source = SyntheticSource::open(options);
+  EXPECT_TRUE(source.ok()) << source.error();
+  if (!source.ok()) return w;
+  w.camera = (*source)->camera();
+  for (size_t i = 0; i < options.frames; ++i) {
+    auto blur = (*source)->blur_px(i);
+    SourceItem item = (*source)->next();
+    EXPECT_TRUE(blur.ok() && item.kind == SourceItem::Kind::kFrame);
+    if (!blur.ok() || item.kind != SourceItem::Kind::kFrame) break;
+    w.blur_px.push_back(*blur);
+    w.frames.push_back(std::move(item.frame));
+  }
+  return w;
 }
 
 std::vector<FrameResult> run(const WalkingFrames& w, bool gating) {
@@ -58,59 +55,62 @@ std::vector<FrameResult> run(const WalkingFrames& w, bool gating) {
 constexpr double kSharpPx = 3.0;    // support phase
 constexpr double kBlurredPx = 8.0;  // swing phase
 
-TEST(BlurGating, BlurredFramesOfTheTripodGaitAreTrackedButNeverKeyframes) {
-  const WalkingFrames& w = tripod95();
+// One rendering, one run with the gate and one without (a test process
+// each would render the walk again).
+TEST(BlurGating, BlurredFramesAreTrackedButNeverKeyframesWhichTheyBecomeWithoutTheGate) {
+  const WalkingFrames w = tripod95(120);
   ASSERT_EQ(w.frames.size(), 120u);
-  const std::vector<FrameResult> results = run(w, true);
-  ASSERT_EQ(results.size(), w.frames.size());
-  int sharp = 0, sharp_flagged = 0, blurred = 0, blurred_flagged = 0, deferred = 0;
-  for (size_t i = 0; i < results.size(); ++i) {
-    const FrameResult& r = results[i];
-    EXPECT_GT(r.sharpness, 0.0f) << "frame " << i << " scored";
-    EXPECT_NE(r.status, TrackingStatus::kLost) << "frame " << i << " tracked";
-    if (r.blurred) {
-      EXPECT_FALSE(r.is_keyframe) << "frame " << i << " is blurred";
-    }
-    deferred += r.keyframe_deferred ? 1 : 0;
-    if (w.blur_px[i] <= kSharpPx) {
-      ++sharp;
-      sharp_flagged += r.blurred ? 1 : 0;
-    } else if (w.blur_px[i] >= kBlurredPx) {
-      ++blurred;
-      blurred_flagged += r.blurred ? 1 : 0;
-    }
-  }
-  std::printf(
-      "sharp frames (<= %.0f px) flagged: %d of %d; blurred (>= %.0f px): %d of %d; %d "
-      "keyframes deferred\n",
-      kSharpPx, sharp_flagged, sharp, kBlurredPx, blurred_flagged, blurred, deferred);
-  ASSERT_GE(sharp, 10);
-  ASSERT_GE(blurred, 10);
-  EXPECT_GE(blurred_flagged, 0.8 * blurred) << "the gate rejects the swing phase's frames";
-  EXPECT_LE(sharp_flagged, 0.1 * sharp) << "and keeps the support phase's";
-  EXPECT_GT(deferred, 0) << "some keyframe had to wait for a sharp frame";
-}
-
-TEST(BlurGating, WithoutTheGateKeyframesComeFromBlurredFrames) {
-  const WalkingFrames& w = tripod95();
-  ASSERT_EQ(w.frames.size(), 120u);
-  int on_blurred_with = 0, on_blurred_without = 0;
   const std::vector<FrameResult> with = run(w, true), without = run(w, false);
-  for (size_t i = 1; i < w.frames.size(); ++i) {
-    if (w.blur_px[i] < kBlurredPx) continue;
-    on_blurred_with += with[i].is_keyframe ? 1 : 0;
-    on_blurred_without += without[i].is_keyframe ? 1 : 0;
-    EXPECT_FALSE(without[i].blurred) << "the gate off flags nothing";
-    EXPECT_EQ(without[i].sharpness, 0.0f) << "nor scores frames that come without a score";
+  // With the gate: blurred frames are tracked, scored, never keyframes.
+  {
+    const std::vector<FrameResult>& results = with;
+    ASSERT_EQ(results.size(), w.frames.size());
+    int sharp = 0, sharp_flagged = 0, blurred = 0, blurred_flagged = 0, deferred = 0;
+    for (size_t i = 0; i < results.size(); ++i) {
+      const FrameResult& r = results[i];
+      EXPECT_GT(r.sharpness, 0.0f) << "frame " << i << " scored";
+      EXPECT_NE(r.status, TrackingStatus::kLost) << "frame " << i << " tracked";
+      if (r.blurred) {
+        EXPECT_FALSE(r.is_keyframe) << "frame " << i << " is blurred";
+      }
+      deferred += r.keyframe_deferred ? 1 : 0;
+      if (w.blur_px[i] <= kSharpPx) {
+        ++sharp;
+        sharp_flagged += r.blurred ? 1 : 0;
+      } else if (w.blur_px[i] >= kBlurredPx) {
+        ++blurred;
+        blurred_flagged += r.blurred ? 1 : 0;
+      }
+    }
+    std::printf(
+        "sharp frames (<= %.0f px) flagged: %d of %d; blurred (>= %.0f px): %d of %d; %d "
+        "keyframes deferred\n",
+        kSharpPx, sharp_flagged, sharp, kBlurredPx, blurred_flagged, blurred, deferred);
+    ASSERT_GE(sharp, 10);
+    ASSERT_GE(blurred, 10);
+    EXPECT_GE(blurred_flagged, 0.8 * blurred) << "the gate rejects the swing phase's frames";
+    EXPECT_LE(sharp_flagged, 0.1 * sharp) << "and keeps the support phase's";
+    EXPECT_GT(deferred, 0) << "some keyframe had to wait for a sharp frame";
   }
-  std::printf("keyframes on frames blurred >= %.0f px: %d with the gate, %d without\n", kBlurredPx,
-              on_blurred_with, on_blurred_without);
-  EXPECT_EQ(on_blurred_with, 0);
-  EXPECT_GT(on_blurred_without, 0);
+  // Without it: keyframes come from blurred frames.
+  {
+    int on_blurred_with = 0, on_blurred_without = 0;
+    for (size_t i = 1; i < w.frames.size(); ++i) {
+      if (w.blur_px[i] < kBlurredPx) continue;
+      on_blurred_with += with[i].is_keyframe ? 1 : 0;
+      on_blurred_without += without[i].is_keyframe ? 1 : 0;
+      EXPECT_FALSE(without[i].blurred) << "the gate off flags nothing";
+      EXPECT_EQ(without[i].sharpness, 0.0f) << "nor scores frames that come without a score";
+    }
+    std::printf("keyframes on frames blurred >= %.0f px: %d with the gate, %d without\n",
+                kBlurredPx, on_blurred_with, on_blurred_without);
+    EXPECT_EQ(on_blurred_with, 0);
+    EXPECT_GT(on_blurred_without, 0);
+  }
 }
 
 TEST(BlurGating, TheAgentsScoreIsUsedWhenTheFrameCarriesOne) {
-  const WalkingFrames& w = tripod95();
+  const WalkingFrames w = tripod95(40);
   ASSERT_GE(w.frames.size(), 40u);
   SlamConfig config;
   config.backend.threaded = false;

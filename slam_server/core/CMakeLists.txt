@@ -19,6 +19,7 @@ set(RGBD_SLAM_FRONTEND_SOURCES
   keyframe_policy.cpp
   keypoints.cpp
   loop_closer.cpp
+  loop_detector.cpp
   map_localizer.cpp
   place_recognition.cpp
   pose_refinement.cpp

@@ -2,16 +2,15 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <utility>
 
 #include "common/bounded_queue.hpp"
+#include "common/thread_annotations.hpp"
 #include "common/dds/checked_type.hpp"
 #include "common/dds/endpoint_core.hpp"
 #include "common/dds/participant.hpp"
@@ -65,10 +64,10 @@ class Subscriber {
   // are safe).
   std::optional<Sample> take(std::chrono::milliseconds timeout) {
     {
-      std::unique_lock<std::mutex> lock(mutex_);
-      if (!ready_.wait_for(lock, timeout, [&] { return available_ > 0 || closed_; })) {
-        return std::nullopt;
-      }
+      MutexLock lock(mutex_);
+      const auto deadline = std::chrono::steady_clock::now() + timeout;
+      while (available_ == 0 && !closed_)
+        if (ready_.wait_until(mutex_, deadline) == std::cv_status::timeout) break;
       if (available_ == 0) return std::nullopt;
       --available_;
     }
@@ -78,7 +77,7 @@ class Subscriber {
   // Wakes take() for good; later samples are discarded. Any thread.
   void close() {
     {
-      std::lock_guard<std::mutex> lock(mutex_);
+      MutexLock lock(mutex_);
       closed_ = true;
     }
     queue_.close();
@@ -113,7 +112,7 @@ class Subscriber {
   // DDS listener thread only.
   void accept(Sample&& sample) {
     if (live_) {
-      std::lock_guard<std::mutex> lock(mutex_);
+      MutexLock lock(mutex_);
       if (closed_) return;
       if (queue_.push_drop_oldest(std::move(sample)) > 0) {
         ++dropped_;
@@ -123,7 +122,7 @@ class Subscriber {
     } else {
       // Unbounded for these QoS: push() returns at once.
       if (!queue_.push(std::move(sample))) return;  // closed
-      std::lock_guard<std::mutex> lock(mutex_);
+      MutexLock lock(mutex_);
       ++available_;
     }
     ready_.notify_one();
@@ -131,10 +130,10 @@ class Subscriber {
 
   const bool live_;
   BoundedQueue<Sample> queue_;
-  std::mutex mutex_;
-  std::condition_variable ready_;
-  size_t available_ = 0;  // queued samples no take() has claimed; guarded by mutex_
-  bool closed_ = false;   // guarded by mutex_
+  Mutex mutex_;
+  ConditionVariable ready_;
+  size_t available_ GUARDED_BY(mutex_) = 0;  // queued samples no take() has claimed
+  bool closed_ GUARDED_BY(mutex_) = false;
   std::atomic<uint64_t> dropped_{0};
   std::unique_ptr<detail::ReaderCore> core_;  // last: destroyed first
 };

@@ -104,8 +104,9 @@ Status Backend::submit(KeyframeUpdate update) {
     if (known_keyframes_.count(kf)) return reject("keyframe " + std::to_string(kf) + " exists");
     if (!finite_pose(update.keyframe.T_world_kf))
       return reject("keyframe " + std::to_string(kf) + " has a non-finite pose");
-    const std::set<KeyframeId>& known = known_keyframes_;
-    auto keyframe_known = [&](KeyframeId id) { return id == kf || known.count(id); };
+    auto keyframe_known = [&](KeyframeId id) REQUIRES(pending_mutex_) {
+      return id == kf || known_keyframes_.count(id) > 0;
+    };
 
     std::set<FeatureId> new_ids;
     for (const GraphFeature& f : update.new_features) {

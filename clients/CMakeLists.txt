@@ -20,7 +20,7 @@ rgbd_set_warnings(slam_eval)
 add_library(rgbd_planner_client planner/planner_client.cpp)
 target_include_directories(rgbd_planner_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_planner_client PUBLIC rgbd_common Eigen3::Eigen
-                                          PRIVATE rgbd_dds rgbd_idl)
+                                          PRIVATE rgbd_dds rgbd_wire rgbd_idl)
 rgbd_set_warnings(rgbd_planner_client)
 
 # map_query: one planner question from the command line.

@@ -3,7 +3,6 @@
 //   map_query point 1.0 0.2 0.5
 //   map_query elevation -1 -1 1 1 0.05
 //   map_query save /tmp/map.bt
-#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -17,10 +16,11 @@ namespace {
 
 using rgbd::planner::PlannerClient;
 
-void print_versions(const rgbd::planner::Versions& v) {
+template <typename Answer>
+void print_versions(const Answer& a) {
   std::printf("map version %llu, graph version %llu, resolution %.3f m\n",
-              static_cast<unsigned long long>(v.map), static_cast<unsigned long long>(v.graph),
-              v.resolution);
+              static_cast<unsigned long long>(a.version.map_version),
+              static_cast<unsigned long long>(a.version.graph_version), a.resolution_m);
 }
 
 template <typename T>
@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
   auto* ray = app.add_subcommand("ray", "first occupied voxel: OX OY OZ DX DY DZ");
   ray->add_option("origin_direction", ray_args, "origin and direction")->required()->expected(6);
   ray->add_option("--max-range", max_range, "metres (0: the server's limit)");
+  bool ignore_unknown = false;
+  ray->add_flag("--ignore-unknown", ignore_unknown, "pass unknown voxels like free ones");
 
   std::vector<double> box_args;
   bool with_voxels = false;
@@ -82,6 +84,8 @@ int main(int argc, char** argv) {
   std::string get_path;
   auto* get = app.add_subcommand("get", "download the whole map as OctoMap binary into FILE");
   get->add_option("file", get_path, "local .bt file")->required();
+  bool log_odds = false;
+  get->add_flag("--log-odds", log_odds, "download the .ot file (log-odds per voxel) instead");
 
   auto* stats = app.add_subcommand("stats", "map size, versions and counters");
   CLI11_PARSE(app, argc, argv);
@@ -98,58 +102,73 @@ int main(int argc, char** argv) {
                  wait_s);
     return 1;
   }
-  PlannerClient& c = **client;
+  const PlannerClient& c = **client;
 
   if (point->parsed()) {
-    std::vector<Eigen::Vector3d> points;
+    rgbd::PointsQuery q;
+    std::vector<Eigen::Vector3d>& points = q.points;
     for (size_t i = 0; i + 2 < point_args.size(); i += 3)
       points.emplace_back(point_args[i], point_args[i + 1], point_args[i + 2]);
-    auto r = c.occupancy(points);
+    auto r = c.query_points(q);
     if (!check(r)) return 1;
-    print_versions(r->versions);
+    print_versions(*r);
     for (size_t i = 0; i < points.size(); ++i) {
       std::printf("%.3f %.3f %.3f: %s (p = %.3f)\n", points[i].x(), points[i].y(), points[i].z(),
-                  rgbd::planner::to_string(r->points[i].state), r->points[i].probability);
+                  rgbd::to_string(r->points[i].state), r->points[i].probability);
     }
   } else if (ray->parsed()) {
-    auto r = c.cast_ray({ray_args[0], ray_args[1], ray_args[2]},
-                        {ray_args[3], ray_args[4], ray_args[5]}, max_range);
+    rgbd::RayQuery q;
+    q.origin = {ray_args[0], ray_args[1], ray_args[2]};
+    q.direction = {ray_args[3], ray_args[4], ray_args[5]};
+    q.max_range_m = max_range;
+    q.ignore_unknown = ignore_unknown;
+    auto r = c.cast_ray(q);
     if (!check(r)) return 1;
-    print_versions(r->versions);
+    print_versions(*r);
     std::printf("%s at %.3f %.3f %.3f, distance %.3f m\n",
-                r->result == rgbd::planner::Occupancy::kOccupied ? "hit"
-                : r->result == rgbd::planner::Occupancy::kFree   ? "no hit (free) up to"
-                                                                 : "unknown space",
-                r->end.x(), r->end.y(), r->end.z(), r->distance);
+                r->outcome == rgbd::RayOutcome::kHit     ? "hit"
+                : r->outcome == rgbd::RayOutcome::kNoHit ? "no hit (free) up to"
+                                                         : "unknown space",
+                r->end.x(), r->end.y(), r->end.z(), r->distance_m);
   } else if (box->parsed()) {
-    auto r = c.box({box_args[0], box_args[1], box_args[2]}, {box_args[3], box_args[4], box_args[5]},
-                   with_voxels, max_voxels);
+    rgbd::BoxQuery q;
+    q.min = {box_args[0], box_args[1], box_args[2]};
+    q.max = {box_args[3], box_args[4], box_args[5]};
+    q.want_occupied_centres = with_voxels;
+    q.max_centres = max_voxels;
+    auto r = c.query_box(q);
     if (!check(r)) return 1;
-    print_versions(r->versions);
+    print_versions(*r);
     std::printf("occupied %llu, free %llu, unknown %llu voxels\n",
                 static_cast<unsigned long long>(r->occupied),
                 static_cast<unsigned long long>(r->free),
                 static_cast<unsigned long long>(r->unknown));
     for (const auto& v : r->occupied_centres) std::printf("%.3f %.3f %.3f\n", v.x(), v.y(), v.z());
-    if (r->truncated) std::printf("(centres truncated at the cap)\n");
+    if (r->centres_truncated) std::printf("(centres truncated at the cap)\n");
   } else if (elevation->parsed()) {
-    auto r = c.elevation({elevation_args[0], elevation_args[1], zmin},
-                         {elevation_args[2], elevation_args[3], zmax}, elevation_args[4]);
+    rgbd::ElevationQuery q;
+    q.min_xy = {elevation_args[0], elevation_args[1]};
+    q.max_xy = {elevation_args[2], elevation_args[3]};
+    q.z_min = zmin;
+    q.z_max = zmax;
+    q.cell_size_m = elevation_args[4];
+    auto r = c.elevation_grid(q);
     if (!check(r)) return 1;
-    print_versions(r->versions);
+    print_versions(*r);
+    // origin_xy is the centre of cell (0, 0).
     std::printf(
-        "%u x %u cells of %.3f m, cell (0,0) at %.3f %.3f; rows from min y, '?' unknown, "
+        "%d x %d cells of %.3f m, cell (0,0) at %.3f %.3f; rows from min y, '?' unknown, "
         "'.' no occupied voxel\n",
-        r->cols, r->rows, r->cell_size, r->origin_x, r->origin_y);
-    for (uint32_t row = 0; row < r->rows; ++row) {
-      for (uint32_t col = 0; col < r->cols; ++col) {
-        const size_t i = static_cast<size_t>(row) * r->cols + col;
-        if (r->unknown[i]) {
+        r->cols, r->rows, r->cell_size_m, r->origin_xy.x(), r->origin_xy.y());
+    for (int row = 0; row < r->rows; ++row) {
+      for (int col = 0; col < r->cols; ++col) {
+        const rgbd::ElevationCell& cell = r->at(col, row);
+        if (cell.state == rgbd::Occupancy::kUnknown) {
           std::printf("      ?");
-        } else if (std::isnan(r->height[i])) {
+        } else if (cell.state == rgbd::Occupancy::kFree) {
           std::printf("      .");
         } else {
-          std::printf(" %6.3f", r->height[i]);
+          std::printf(" %6.3f", cell.top_z);
         }
       }
       std::printf("\n");
@@ -159,22 +178,23 @@ int main(int argc, char** argv) {
     if (!check(r)) return 1;
     std::printf("saved %s\n", r->c_str());
   } else if (get->parsed()) {
-    auto r = c.full_map();
+    auto r = c.map_bytes(log_odds ? rgbd::MapFormat::kFull : rgbd::MapFormat::kBinary);
     if (!check(r)) return 1;
     std::ofstream out(get_path, std::ios::binary);
-    out.write(r->data(), static_cast<std::streamsize>(r->size()));
+    out.write(reinterpret_cast<const char*>(r->bytes.data()),
+              static_cast<std::streamsize>(r->bytes.size()));
     if (!out) {
       std::fprintf(stderr, "map_query: cannot write %s\n", get_path.c_str());
       return 1;
     }
-    std::printf("%zu bytes written to %s\n", r->size(), get_path.c_str());
+    std::printf("%zu bytes written to %s\n", r->bytes.size(), get_path.c_str());
   } else if (stats->parsed()) {
-    auto r = c.stats();
+    auto r = c.summary();
     if (!check(r)) return 1;
-    print_versions(r->versions);
+    print_versions(*r);
     std::printf("keyframes %llu, nodes %llu, memory %.1f MB, re-integrations %llu\n",
                 static_cast<unsigned long long>(r->keyframes),
-                static_cast<unsigned long long>(r->nodes), r->memory_bytes / 1e6,
+                static_cast<unsigned long long>(r->tree_nodes), r->memory_bytes / 1e6,
                 static_cast<unsigned long long>(r->reintegrations));
   }
   return 0;

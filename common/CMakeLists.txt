@@ -7,6 +7,7 @@ add_library(rgbd_common
   config.cpp
   file_io.cpp
   logging.cpp
+  map_query.cpp
   map_update.cpp
   rigid_fit.cpp
   sharpness.cpp

@@ -9,6 +9,7 @@
 #include <thread>
 #include <utility>
 
+#include "common/dds/map_query_messages.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/publisher.hpp"
 #include "common/dds/subscriber.hpp"
@@ -21,33 +22,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-rgbd_msg::Vec3 to_vec(const Eigen::Vector3d& v) {
-  rgbd_msg::Vec3 m;
-  m.x(v.x());
-  m.y(v.y());
-  m.z(v.z());
-  return m;
-}
-
-Eigen::Vector3d from_vec(const rgbd_msg::Vec3& m) {
-  return {m.x(), m.y(), m.z()};
-}
-
-Occupancy from_msg(rgbd_msg::Occupancy o) {
-  switch (o) {
-    case rgbd_msg::OCCUPANCY_FREE:
-      return Occupancy::kFree;
-    case rgbd_msg::OCCUPANCY_OCCUPIED:
-      return Occupancy::kOccupied;
-    default:
-      return Occupancy::kUnknown;
-  }
-}
-
-Versions versions_of(const rgbd_msg::MapReply& r) {
-  return {r.map_version(), r.graph_version(), r.resolution()};
-}
-
 std::string default_client_id() {
   char host[256] = {};
   if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
@@ -55,18 +29,6 @@ std::string default_client_id() {
 }
 
 }  // namespace
-
-const char* to_string(Occupancy occupancy) {
-  switch (occupancy) {
-    case Occupancy::kUnknown:
-      return "unknown";
-    case Occupancy::kFree:
-      return "free";
-    case Occupancy::kOccupied:
-      return "occupied";
-  }
-  return "?";
-}
 
 struct PlannerClient::Impl {
   using RequestPub = dds::Publisher<rgbd_msg::MapRequestPubSubType>;
@@ -145,6 +107,20 @@ struct PlannerClient::Impl {
     }
     return reply;
   }
+
+  // One query: its request, the reply, the answer decoded.
+  template <typename Answer>
+  Result<Answer> ask(rgbd_msg::MapRequest request) {
+    auto reply = call(std::move(request));
+    if (!reply) return Result<Answer>::failure(reply.error());
+    Answer answer;
+    if (Status s = dds::from_msg(std::move(*reply), &answer); !s) {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.errors;
+      return Result<Answer>::failure(s.error());
+    }
+    return answer;
+  }
 };
 
 PlannerClient::PlannerClient() : impl_(std::make_unique<Impl>()) {}
@@ -185,115 +161,42 @@ bool PlannerClient::wait_for_server(std::chrono::milliseconds timeout) {
   return impl_->replies->wait_for_matched(1, left > 0ms ? left : 0ms);
 }
 
-Result<PointsAnswer> PlannerClient::occupancy(const std::vector<Eigen::Vector3d>& points) {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_POINTS);
-  request.points().reserve(points.size());
-  for (const auto& p : points) request.points().push_back(to_vec(p));
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<PointsAnswer>::failure(reply.error());
-  if (reply->points().size() != points.size()) {
-    return Result<PointsAnswer>::failure("reply has " + std::to_string(reply->points().size()) +
-                                         " points for " + std::to_string(points.size()) + " asked");
+Result<PointsAnswer> PlannerClient::query_points(const PointsQuery& query) const {
+  auto answer = impl_->ask<PointsAnswer>(dds::to_msg(query));
+  if (answer && answer->points.size() != query.points.size()) {
+    return Result<PointsAnswer>::failure("reply has " + std::to_string(answer->points.size()) +
+                                         " points for " + std::to_string(query.points.size()) +
+                                         " asked");
   }
-  PointsAnswer answer;
-  answer.versions = versions_of(*reply);
-  answer.points.reserve(points.size());
-  for (const auto& p : reply->points())
-    answer.points.push_back({from_msg(p.state()), p.probability()});
   return answer;
 }
 
-Result<RayAnswer> PlannerClient::cast_ray(const Eigen::Vector3d& origin,
-                                          const Eigen::Vector3d& direction, double max_range) {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_RAY);
-  request.origin(to_vec(origin));
-  request.direction(to_vec(direction));
-  request.max_range(max_range);
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<RayAnswer>::failure(reply.error());
-  RayAnswer answer;
-  answer.versions = versions_of(*reply);
-  answer.result = from_msg(reply->ray_result());
-  answer.end = from_vec(reply->ray_end());
-  answer.distance = reply->ray_distance();
+Result<RayAnswer> PlannerClient::cast_ray(const RayQuery& query) const {
+  return impl_->ask<RayAnswer>(dds::to_msg(query));
+}
+
+Result<BoxAnswer> PlannerClient::query_box(const BoxQuery& query) const {
+  return impl_->ask<BoxAnswer>(dds::to_msg(query));
+}
+
+Result<ElevationAnswer> PlannerClient::elevation_grid(const ElevationQuery& query) const {
+  return impl_->ask<ElevationAnswer>(dds::to_msg(query));
+}
+
+Result<MapBytes> PlannerClient::map_bytes(MapFormat format) const {
+  auto answer = impl_->ask<MapBytes>(dds::map_bytes_request(format));
+  if (answer && answer->format != format)
+    return Result<MapBytes>::failure(std::string("reply holds the ") + to_string(answer->format) +
+                                     " format, asked for " + to_string(format));
   return answer;
 }
 
-Result<BoxAnswer> PlannerClient::box(const Eigen::Vector3d& min, const Eigen::Vector3d& max,
-                                     bool with_centres, uint32_t max_centres) {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_BOX);
-  request.box_min(to_vec(min));
-  request.box_max(to_vec(max));
-  request.include_voxels(with_centres);
-  request.max_voxels(max_centres);
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<BoxAnswer>::failure(reply.error());
-  BoxAnswer answer;
-  answer.versions = versions_of(*reply);
-  answer.occupied = reply->occupied();
-  answer.free = reply->free();
-  answer.unknown = reply->unknown();
-  answer.truncated = reply->voxels_truncated();
-  answer.occupied_centres.reserve(reply->voxels().size());
-  for (const auto& v : reply->voxels()) answer.occupied_centres.push_back(from_vec(v));
-  return answer;
+Result<MapSummary> PlannerClient::summary() const {
+  return impl_->ask<MapSummary>(dds::summary_request());
 }
 
-Result<ElevationAnswer> PlannerClient::elevation(const Eigen::Vector3d& min,
-                                                 const Eigen::Vector3d& max, double cell_size) {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_ELEVATION);
-  request.box_min(to_vec(min));
-  request.box_max(to_vec(max));
-  request.cell_size(cell_size);
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<ElevationAnswer>::failure(reply.error());
-  const size_t cells = static_cast<size_t>(reply->grid_cols()) * reply->grid_rows();
-  if (reply->elevation().size() != cells || reply->unknown_cells().size() != cells) {
-    return Result<ElevationAnswer>::failure("elevation reply does not match its grid size");
-  }
-  ElevationAnswer answer;
-  answer.versions = versions_of(*reply);
-  answer.cols = reply->grid_cols();
-  answer.rows = reply->grid_rows();
-  answer.origin_x = reply->grid_origin_x();
-  answer.origin_y = reply->grid_origin_y();
-  answer.cell_size = reply->grid_cell_size();
-  answer.height = reply->elevation();
-  answer.unknown = reply->unknown_cells();
-  return answer;
-}
-
-Result<std::string> PlannerClient::full_map() {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_FULL_MAP);
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<std::string>::failure(reply.error());
-  return std::string(reply->octomap().begin(), reply->octomap().end());
-}
-
-Result<StatsAnswer> PlannerClient::stats() {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_STATS);
-  auto reply = impl_->call(std::move(request));
-  if (!reply) return Result<StatsAnswer>::failure(reply.error());
-  StatsAnswer answer;
-  answer.versions = versions_of(*reply);
-  answer.keyframes = reply->keyframes();
-  answer.nodes = reply->nodes();
-  answer.memory_bytes = reply->memory_bytes();
-  answer.reintegrations = reply->reintegrations();
-  return answer;
-}
-
-Result<std::string> PlannerClient::save(const std::string& path) {
-  rgbd_msg::MapRequest request;
-  request.type(rgbd_msg::MAP_QUERY_SAVE);
-  request.path(path);
-  auto reply = impl_->call(std::move(request));
+Result<std::string> PlannerClient::save(const std::string& name) const {
+  auto reply = impl_->call(dds::save_request(name));
   if (!reply) return Result<std::string>::failure(reply.error());
   return reply->saved_path();
 }

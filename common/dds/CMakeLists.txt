@@ -13,10 +13,12 @@ target_link_libraries(rgbd_dds PUBLIC rgbd_common fastrtps fastcdr)
 rgbd_set_warnings(rgbd_dds)
 
 # rgbd_wire: ToMsg/FromMsg of the topics every process shares (frames,
-# status, SLAM outputs, map updates). Plain conversions; the algorithms see only the plain types.
+# status, SLAM outputs, map updates, map queries). Plain conversions; the
+# algorithms see only the plain types.
 add_library(rgbd_wire
   frame_messages.cpp
   map_messages.cpp
+  map_query_messages.cpp
   slam_messages.cpp
 )
 target_include_directories(rgbd_wire PUBLIC ${PROJECT_SOURCE_DIR})

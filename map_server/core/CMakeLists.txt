@@ -9,7 +9,6 @@ add_library(rgbd_map_core STATIC
   keyframe_cloud.cpp
   map_config.cpp
   map_files.cpp
-  map_types.cpp
   occupancy_map.cpp
   tree_queries.cpp
   voxel_delta.cpp

@@ -669,7 +669,10 @@ bool OccupancyMap::wait_idle(double timeout_s) const {
 Result<PointsAnswer> OccupancyMap::query_points(const PointsQuery& query) const {
   return impl_->with_front([&](const octomap::OcTree& tree, const MapVersion& v) {
     auto answer = detail::query_points(tree, impl_->config.limits, query);
-    if (answer) answer->version = v;
+    if (answer) {
+      answer->version = v;
+      answer->resolution_m = impl_->config.tree.resolution_m;
+    }
     return answer;
   });
 }
@@ -677,7 +680,10 @@ Result<PointsAnswer> OccupancyMap::query_points(const PointsQuery& query) const 
 Result<RayAnswer> OccupancyMap::cast_ray(const RayQuery& query) const {
   return impl_->with_front([&](const octomap::OcTree& tree, const MapVersion& v) {
     auto answer = detail::cast_ray(tree, impl_->config.limits, query);
-    if (answer) answer->version = v;
+    if (answer) {
+      answer->version = v;
+      answer->resolution_m = impl_->config.tree.resolution_m;
+    }
     return answer;
   });
 }
@@ -685,7 +691,10 @@ Result<RayAnswer> OccupancyMap::cast_ray(const RayQuery& query) const {
 Result<BoxAnswer> OccupancyMap::query_box(const BoxQuery& query) const {
   return impl_->with_front([&](const octomap::OcTree& tree, const MapVersion& v) {
     auto answer = detail::query_box(tree, impl_->config.limits, query);
-    if (answer) answer->version = v;
+    if (answer) {
+      answer->version = v;
+      answer->resolution_m = impl_->config.tree.resolution_m;
+    }
     return answer;
   });
 }
@@ -693,7 +702,10 @@ Result<BoxAnswer> OccupancyMap::query_box(const BoxQuery& query) const {
 Result<ElevationAnswer> OccupancyMap::elevation_grid(const ElevationQuery& query) const {
   return impl_->with_front([&](const octomap::OcTree& tree, const MapVersion& v) {
     auto answer = detail::elevation_grid(tree, impl_->config.limits, query);
-    if (answer) answer->version = v;
+    if (answer) {
+      answer->version = v;
+      answer->resolution_m = impl_->config.tree.resolution_m;
+    }
     return answer;
   });
 }
@@ -704,6 +716,7 @@ Result<MapBytes> OccupancyMap::map_bytes(MapFormat format) const {
     if (!bytes) return Result<MapBytes>::failure(bytes.error());
     MapBytes out;
     out.version = v;
+    out.resolution_m = impl_->config.tree.resolution_m;
     out.format = format;
     out.bytes.assign(bytes->begin(), bytes->end());
     return Result<MapBytes>(std::move(out));
@@ -742,6 +755,18 @@ MapStats OccupancyMap::stats() const {
     return 0;
   });
   return s;
+}
+
+Result<MapSummary> OccupancyMap::summary() const {
+  const MapStats s = stats();
+  MapSummary out;
+  out.version = s.version;
+  out.resolution_m = s.resolution_m;
+  out.keyframes = s.keyframes;
+  out.tree_nodes = s.tree_nodes;
+  out.memory_bytes = s.tree_memory_bytes + s.cloud_memory_bytes;
+  out.reintegrations = s.reintegrations_completed;
+  return out;
 }
 
 Status OccupancyMap::save(const std::string& path) const {

@@ -48,12 +48,12 @@ namespace rgbd::map {
 // arrive in id order).
 // Cost: one keyframe integration per keyframe in the map (see the map
 // benchmark), off the query path.
-class OccupancyMap {
+class OccupancyMap : public MapQuery {
  public:
   explicit OccupancyMap(const MapConfig& config);
   // Stops the worker (queued work is dropped) and autosaves if configured
   // and the map changed since the last save.
-  ~OccupancyMap();
+  ~OccupancyMap() override;
   OccupancyMap(const OccupancyMap&) = delete;
   OccupancyMap& operator=(const OccupancyMap&) = delete;
 
@@ -77,14 +77,18 @@ class OccupancyMap {
   // timeout. For tests and tools.
   bool wait_idle(double timeout_s = 60.0) const;
 
-  // Queries: validated first (an error with the reason, never a crash or a
-  // stall), then answered from the published tree without waiting for the
-  // worker.
-  Result<PointsAnswer> query_points(const PointsQuery& query) const;
-  Result<RayAnswer> cast_ray(const RayQuery& query) const;
-  Result<BoxAnswer> query_box(const BoxQuery& query) const;
-  Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const;
-  Result<MapBytes> map_bytes(MapFormat format) const;
+  // MapQuery (common/map_query.hpp), in process: validated first against
+  // config().limits (an error with the reason, never a crash or a stall),
+  // then answered from the published tree without waiting for the worker.
+  // The map service answers its requests with these very calls.
+  Result<PointsAnswer> query_points(const PointsQuery& query) const override;
+  Result<RayAnswer> cast_ray(const RayQuery& query) const override;
+  Result<BoxAnswer> query_box(const BoxQuery& query) const override;
+  Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const override;
+  Result<MapBytes> map_bytes(MapFormat format) const override;
+  // The part of stats() a planner sees (never fails).
+  Result<MapSummary> summary() const override;
+
   MapStats stats() const;
   MapVersion version() const;
 

@@ -111,16 +111,18 @@ Result<RayAnswer> cast_ray(const octomap::OcTree& tree, const MapConfig::Limits&
   const double direction_length = finite(query.direction) ? query.direction.stableNorm() : 0.0;
   if (!(direction_length > 1e-9))
     return R::failure("ray query: direction must be finite and non-zero");
-  if (!(std::isfinite(query.max_range_m) && query.max_range_m > 0.0))
-    return R::failure("ray query: max_range_m must be finite and > 0");
-  if (query.max_range_m > limits.max_ray_range_m)
-    return R::failure("ray query: max_range_m " + num(query.max_range_m) +
-                      " exceeds the limit of " + num(limits.max_ray_range_m));
+  if (!std::isfinite(query.max_range_m))
+    return R::failure("ray query: max_range_m must be finite (<= 0: the limit)");
+  // Non-positive means "the map's limit", on the wire as in process.
+  const double max_range = query.max_range_m > 0.0 ? query.max_range_m : limits.max_ray_range_m;
+  if (max_range > limits.max_ray_range_m)
+    return R::failure("ray query: max_range_m " + num(max_range) + " exceeds the limit of " +
+                      num(limits.max_ray_range_m));
   const Eigen::Vector3d direction = query.direction / direction_length;
   // castRay walks one voxel past max range; keeping that inside the extent
   // avoids OctoMap's out-of-bounds warnings and aborts.
   const Eigen::Vector3d far_end =
-      query.origin + direction * (query.max_range_m + 2.0 * tree.getResolution());
+      query.origin + direction * (max_range + 2.0 * tree.getResolution());
   octomap::OcTreeKey origin_key, far_key;
   if (!key_of(tree, query.origin, origin_key) || !key_of(tree, far_end, far_key))
     return R::failure("ray query: the ray leaves the map's extent");
@@ -134,18 +136,18 @@ Result<RayAnswer> cast_ray(const octomap::OcTree& tree, const MapConfig::Limits&
   }
   octomap::point3d end;
   const bool hit = tree.castRay(to_point(query.origin), to_point(direction), end,
-                                query.ignore_unknown, query.max_range_m);
+                                query.ignore_unknown, max_range);
   answer.end = to_vector(end);
   answer.distance_m = (answer.end - query.origin).norm();
   if (hit) {
     answer.outcome = RayOutcome::kHit;
-  } else if (answer.distance_m <= query.max_range_m) {
+  } else if (answer.distance_m <= max_range) {
     // castRay stops short of max range only at an unknown voxel.
     answer.outcome = RayOutcome::kUnknown;
   } else {
     answer.outcome = RayOutcome::kNoHit;
-    answer.end = query.origin + direction * query.max_range_m;
-    answer.distance_m = query.max_range_m;
+    answer.end = query.origin + direction * max_range;
+    answer.distance_m = max_range;
   }
   return answer;
 }
@@ -168,7 +170,6 @@ Result<BoxAnswer> query_box(const octomap::OcTree& tree, const MapConfig::Limits
     return R::failure("box query: the box leaves the map's extent");
 
   BoxAnswer answer;
-  answer.voxel_size_m = tree.getResolution();
   uint64_t total = 1;
   for (int a = 0; a < 3; ++a) total *= uint64_t{kmax[a]} - kmin[a] + 1;
   const size_t cap = query.want_occupied_centres
@@ -236,7 +237,7 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
   answer.cols = static_cast<int>(cols_d);
   answer.rows = static_cast<int>(rows_d);
   answer.cell_size_m = query.cell_size_m;
-  answer.origin_xy = query.min_xy;
+  answer.origin_xy = query.min_xy + Eigen::Vector2d::Constant(0.5 * query.cell_size_m);  // a centre
   answer.cells.resize(static_cast<size_t>(answer.cols) * answer.rows);
   const Eigen::Vector3d lo(query.min_xy.x(), query.min_xy.y(), query.z_min);
   const Eigen::Vector3d hi(query.min_xy.x() + answer.cols * query.cell_size_m,

@@ -1,8 +1,8 @@
 #pragma once
 
 // Internal to rgbd_map_core: the queries on one (const) tree, validated
-// against the configured limits. The answers' versions are left for the
-// caller to fill in. Const OcTree methods only, so any number may run on one
+// against the configured limits. The answers' versions and resolution_m are
+// left for the caller to fill in. Const OcTree methods only, so any number may run on one
 // tree at once.
 
 #include <cstdint>

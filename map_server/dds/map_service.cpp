@@ -1,43 +1,14 @@
 #include "map_server/dds/map_service.hpp"
 
-#include <cmath>
 #include <filesystem>
-#include <limits>
 #include <string>
 #include <utility>
+
+#include "common/dds/map_query_messages.hpp"
 
 namespace rgbd::map {
 
 namespace {
-
-Eigen::Vector3d from_vec(const rgbd_msg::Vec3& v) {
-  return {v.x(), v.y(), v.z()};
-}
-
-rgbd_msg::Vec3 to_vec(const Eigen::Vector3d& v) {
-  rgbd_msg::Vec3 m;
-  m.x(v.x());
-  m.y(v.y());
-  m.z(v.z());
-  return m;
-}
-
-rgbd_msg::Occupancy to_msg(Occupancy o) {
-  switch (o) {
-    case Occupancy::kFree:
-      return rgbd_msg::OCCUPANCY_FREE;
-    case Occupancy::kOccupied:
-      return rgbd_msg::OCCUPANCY_OCCUPIED;
-    case Occupancy::kUnknown:
-      break;
-  }
-  return rgbd_msg::OCCUPANCY_UNKNOWN;
-}
-
-void set_version(rgbd_msg::MapReply* reply, const MapVersion& v) {
-  reply->map_version(v.map_version);
-  reply->graph_version(v.graph_version);
-}
 
 // A file name without folders, so that it stays inside map_dir.
 Result<std::string> save_target(const SaveRules& rules, const std::string& name) {
@@ -59,6 +30,17 @@ bool fail_if(const Result<T>& r, rgbd_msg::MapReply* reply) {
   reply->ok(false);
   reply->error(r.error());
   return true;
+}
+
+// Decodes the request as a Query, asks the map, encodes the answer or the
+// refusal: the one path of every query the map answers.
+template <typename Query, typename Ask>
+void answer(const rgbd_msg::MapRequest& request, rgbd_msg::MapReply* reply, Ask&& ask) {
+  Query query;
+  dds::from_msg(request, &query);
+  auto a = ask(query);
+  if (fail_if(a, reply)) return;
+  dds::to_msg(*a, reply);
 }
 
 }  // namespace
@@ -90,100 +72,35 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
   reply.request_id(request.request_id());
   reply.type(request.type());
   reply.ok(true);
-  reply.resolution(map.config().tree.resolution_m);
-  set_version(&reply, map.version());
+  // Refusals carry the map's version too.
+  dds::set_version(map.version(), map.config().tree.resolution_m, &reply);
   if (counters) ++counters->requests;
 
   switch (request.type()) {
-    case rgbd_msg::MAP_QUERY_POINTS: {
-      PointsQuery q;
-      q.points.reserve(request.points().size());
-      for (const auto& p : request.points()) q.points.push_back(from_vec(p));
-      auto a = map.query_points(q);
-      if (fail_if(a, &reply)) break;
-      set_version(&reply, a->version);
-      reply.points().reserve(a->points.size());
-      for (const auto& p : a->points) {
-        rgbd_msg::PointOccupancy m;
-        m.state(to_msg(p.state));
-        m.probability(p.probability);
-        reply.points().push_back(m);
-      }
+    case rgbd_msg::MAP_QUERY_POINTS:
+      answer<PointsQuery>(request, &reply, [&](const auto& q) { return map.query_points(q); });
       break;
-    }
-    case rgbd_msg::MAP_QUERY_RAY: {
-      RayQuery q;
-      q.origin = from_vec(request.origin());
-      q.direction = from_vec(request.direction());
-      // Non-positive means "the server's limit"; NaN falls through to validation.
-      q.max_range_m =
-          request.max_range() <= 0.0 ? map.config().limits.max_ray_range_m : request.max_range();
-      auto a = map.cast_ray(q);
-      if (fail_if(a, &reply)) break;
-      set_version(&reply, a->version);
-      reply.ray_result(a->outcome == RayOutcome::kHit     ? rgbd_msg::OCCUPANCY_OCCUPIED
-                       : a->outcome == RayOutcome::kNoHit ? rgbd_msg::OCCUPANCY_FREE
-                                                          : rgbd_msg::OCCUPANCY_UNKNOWN);
-      reply.ray_end(to_vec(a->end));
-      reply.ray_distance(a->distance_m);
+    case rgbd_msg::MAP_QUERY_RAY:
+      answer<RayQuery>(request, &reply, [&](const auto& q) { return map.cast_ray(q); });
       break;
-    }
-    case rgbd_msg::MAP_QUERY_BOX: {
-      BoxQuery q;
-      q.min = from_vec(request.box_min());
-      q.max = from_vec(request.box_max());
-      q.want_occupied_centres = request.include_voxels();
-      q.max_centres = request.max_voxels();
-      auto a = map.query_box(q);
-      if (fail_if(a, &reply)) break;
-      set_version(&reply, a->version);
-      reply.occupied(a->occupied);
-      reply.free(a->free);
-      reply.unknown(a->unknown);
-      reply.voxels().reserve(a->occupied_centres.size());
-      for (const auto& c : a->occupied_centres) reply.voxels().push_back(to_vec(c));
-      reply.voxels_truncated(a->centres_truncated);
+    case rgbd_msg::MAP_QUERY_BOX:
+      answer<BoxQuery>(request, &reply, [&](const auto& q) { return map.query_box(q); });
       break;
-    }
-    case rgbd_msg::MAP_QUERY_ELEVATION: {
-      ElevationQuery q;
-      q.min_xy = {request.box_min().x(), request.box_min().y()};
-      q.max_xy = {request.box_max().x(), request.box_max().y()};
-      q.z_min = request.box_min().z();
-      q.z_max = request.box_max().z();
-      q.cell_size_m = request.cell_size();
-      auto a = map.elevation_grid(q);
-      if (fail_if(a, &reply)) break;
-      set_version(&reply, a->version);
-      reply.grid_cols(static_cast<uint32_t>(a->cols));
-      reply.grid_rows(static_cast<uint32_t>(a->rows));
-      // The contract names cell centres; the core gives the grid's corner.
-      reply.grid_origin_x(a->origin_xy.x() + 0.5 * a->cell_size_m);
-      reply.grid_origin_y(a->origin_xy.y() + 0.5 * a->cell_size_m);
-      reply.grid_cell_size(a->cell_size_m);
-      reply.elevation().reserve(a->cells.size());
-      reply.unknown_cells().reserve(a->cells.size());
-      for (const auto& c : a->cells) {
-        reply.elevation().push_back(
-            c.state == Occupancy::kOccupied ? c.top_z : std::numeric_limits<float>::quiet_NaN());
-        reply.unknown_cells().push_back(c.state == Occupancy::kUnknown ? 1 : 0);
-      }
+    case rgbd_msg::MAP_QUERY_ELEVATION:
+      answer<ElevationQuery>(request, &reply, [&](const auto& q) { return map.elevation_grid(q); });
       break;
-    }
     case rgbd_msg::MAP_QUERY_FULL_MAP: {
-      auto a = map.map_bytes(MapFormat::kBinary);
+      auto format = dds::map_format_from_msg(request.format());
+      if (fail_if(format, &reply)) break;
+      auto a = map.map_bytes(*format);
       if (fail_if(a, &reply)) break;
-      set_version(&reply, a->version);
-      reply.octomap(std::move(a->bytes));
+      dds::to_msg(std::move(*a), &reply);
       break;
     }
     case rgbd_msg::MAP_QUERY_STATS: {
-      const MapStats s = map.stats();
-      set_version(&reply, s.version);
-      reply.keyframes(s.keyframes);
-      reply.nodes(s.tree_nodes);
-      reply.memory_bytes(s.tree_memory_bytes + s.cloud_memory_bytes);
-      reply.reintegrations(s.reintegrations_completed);
+      auto a = map.summary();
+      if (fail_if(a, &reply)) break;
+      dds::to_msg(*a, &reply);
       break;
     }
     case rgbd_msg::MAP_QUERY_SAVE: {
@@ -195,7 +112,7 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
         reply.error(saved.error());
         break;
       }
-      set_version(&reply, before);
+      dds::set_version(before, map.config().tree.resolution_m, &reply);
       reply.saved_path(*target);
       break;
     }

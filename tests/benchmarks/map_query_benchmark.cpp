@@ -91,10 +91,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "map_query_benchmark: no map server\n");
     return 1;
   }
-  auto stats = (*probe)->stats();
-  for (int i = 0; i < 200 && map_file.empty() && stats && stats->versions.graph == 0; ++i) {
+  auto stats = (*probe)->summary();
+  for (int i = 0; i < 200 && map_file.empty() && stats && stats->version.graph_version == 0; ++i) {
     std::this_thread::sleep_for(100ms);
-    stats = (*probe)->stats();
+    stats = (*probe)->summary();
   }
   if (!stats) {
     std::fprintf(stderr, "map_query_benchmark: %s\n", stats.error().c_str());
@@ -104,9 +104,9 @@ int main(int argc, char** argv) {
       "map after fr1_xyz: %llu keyframes, %llu nodes, %.1f MB (tree + kept clouds), "
       "map version %llu, graph version %llu, resolution %.3f m\n",
       static_cast<unsigned long long>(stats->keyframes),
-      static_cast<unsigned long long>(stats->nodes), stats->memory_bytes / 1e6,
-      static_cast<unsigned long long>(stats->versions.map),
-      static_cast<unsigned long long>(stats->versions.graph), stats->versions.resolution);
+      static_cast<unsigned long long>(stats->tree_nodes), stats->memory_bytes / 1e6,
+      static_cast<unsigned long long>(stats->version.map_version),
+      static_cast<unsigned long long>(stats->version.graph_version), stats->resolution_m);
   std::printf("%d queries per client, %d point(s) per query, in the map's box around the scene\n",
               queries, points);
   std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s\n", "clients", "p50 ms", "p90 ms", "p99 ms",
@@ -133,10 +133,11 @@ int main(int argc, char** argv) {
         ClientRun& run = runs[static_cast<size_t>(c)];
         run.ms.reserve(static_cast<size_t>(queries));
         for (int q = 0; q < queries; ++q) {
-          std::vector<Eigen::Vector3d> batch;
+          rgbd::PointsQuery query;
+          std::vector<Eigen::Vector3d>& batch = query.points;
           for (int p = 0; p < points; ++p) batch.emplace_back(xy(rng), xy(rng), z(rng));
           const auto t0 = Clock::now();
-          auto answer = clients[static_cast<size_t>(c)]->occupancy(batch);
+          auto answer = clients[static_cast<size_t>(c)]->query_points(query);
           run.ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
           if (!answer) {
             if (run.errors++ < 3)

@@ -25,13 +25,13 @@ namespace {
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
-using rgbd::planner::Versions;
+using rgbd::MapVersion;
 
 struct Outcome {
   bool answered = false;  // a reply came (ok or refused)
   bool timeout = false;
   std::string wrong;  // why the answer does not fit its request
-  Versions versions;
+  MapVersion version;
 };
 
 // The voxel total of a box whose corners lie on voxel centres, so that the
@@ -54,9 +54,10 @@ class Asker {
 
   Outcome points() {
     std::uniform_real_distribution<double> xy(-1.5, 1.5), z(0.0, 3.0);
-    std::vector<Eigen::Vector3d> batch;
+    rgbd::PointsQuery q;
+    std::vector<Eigen::Vector3d>& batch = q.points;
     for (int i = 0; i < points_; ++i) batch.emplace_back(xy(rng_), xy(rng_), z(rng_));
-    auto a = client_.occupancy(batch);
+    auto a = client_.query_points(q);
     Outcome o = settle(a);
     if (!a) return o;
     if (a->points.size() != batch.size()) {
@@ -70,16 +71,18 @@ class Asker {
 
   Outcome ray() {
     std::uniform_real_distribution<double> d(-0.6, 0.6);
-    const Eigen::Vector3d origin(0.0, 0.0, 0.0);
-    const Eigen::Vector3d direction(d(rng_), d(rng_), 1.0);
-    const double range = 4.0;
-    auto a = client_.cast_ray(origin, direction, range);
+    rgbd::RayQuery q;
+    q.origin = Eigen::Vector3d(0.0, 0.0, 0.0);
+    q.direction = Eigen::Vector3d(d(rng_), d(rng_), 1.0);
+    q.max_range_m = 4.0;
+    const double range = q.max_range_m;
+    auto a = client_.cast_ray(q);
     Outcome o = settle(a);
     if (!a) return o;
-    const double tol = 2.0 * a->versions.resolution + 1e-6;
-    if (!std::isfinite(a->distance) || a->distance < 0.0 || a->distance > range + tol) {
-      o.wrong = "ray distance " + std::to_string(a->distance);
-    } else if (std::abs((a->end - origin).norm() - a->distance) > 1e-3) {
+    const double tol = 2.0 * a->resolution_m + 1e-6;
+    if (!std::isfinite(a->distance_m) || a->distance_m < 0.0 || a->distance_m > range + tol) {
+      o.wrong = "ray distance " + std::to_string(a->distance_m);
+    } else if (std::abs((a->end - q.origin).norm() - a->distance_m) > 1e-3) {
       o.wrong = "ray end not at its distance";
     }
     return o;
@@ -98,15 +101,20 @@ class Asker {
       max[k] = on_grid(centre[k] + h * 0.01);
     }
     const uint32_t cap = 2000;
-    auto a = client_.box(min, max, true, cap);
+    rgbd::BoxQuery q;
+    q.min = min;
+    q.max = max;
+    q.want_occupied_centres = true;
+    q.max_centres = cap;
+    auto a = client_.query_box(q);
     Outcome o = settle(a);
     if (!a) return o;
-    const uint64_t total = box_voxels(min, max, a->versions.resolution);
+    const uint64_t total = box_voxels(min, max, a->resolution_m);
     if (a->occupied + a->free + a->unknown != total) {
       o.wrong = "box counts " + std::to_string(a->occupied + a->free + a->unknown) + " for " +
                 std::to_string(total) + " voxels";
     } else if (a->occupied_centres.size() > cap ||
-               (!a->truncated && a->occupied_centres.size() != a->occupied)) {
+               (!a->centres_truncated && a->occupied_centres.size() != a->occupied)) {
       o.wrong = "box: " + std::to_string(a->occupied_centres.size()) + " centres for " +
                 std::to_string(a->occupied) + " occupied";
     }
@@ -118,12 +126,19 @@ class Asker {
     const double cell = 0.05;
     const Eigen::Vector3d min(c(rng_) * 0.1 - 0.5, c(rng_) * 0.1 - 0.5, 0.0);
     const Eigen::Vector3d max = min + Eigen::Vector3d(1.0, 1.0, 3.0);
-    auto a = client_.elevation(min, max, cell);
+    rgbd::ElevationQuery q;
+    q.min_xy = min.head<2>();
+    q.max_xy = max.head<2>();
+    q.z_min = min.z();
+    q.z_max = max.z();
+    q.cell_size_m = cell;
+    auto a = client_.elevation_grid(q);
     Outcome o = settle(a);
     if (!a) return o;
-    if (a->cols != 20 || a->rows != 20 || a->height.size() != 400 || a->unknown.size() != 400 ||
-        std::abs(a->cell_size - cell) > 1e-9 ||
-        std::abs(a->origin_x - (min.x() + cell / 2)) > 1e-6) {
+    // origin_xy is the centre of cell (0, 0).
+    if (a->cols != 20 || a->rows != 20 || a->cells.size() != 400 ||
+        std::abs(a->cell_size_m - cell) > 1e-9 ||
+        std::abs(a->origin_xy.x() - (min.x() + cell / 2)) > 1e-6) {
       o.wrong =
           "grid " + std::to_string(a->cols) + " x " + std::to_string(a->rows) + " for 20 x 20";
     }
@@ -136,15 +151,16 @@ class Asker {
     Outcome o;
     if (a) {
       o.answered = true;
-      o.versions = a->versions;
+      const MapVersion& v = a->version;
+      o.version = v;
       // Each call waits for its reply, so later answers may not be older.
-      if (a->versions.map < last_.map || a->versions.graph < last_.graph) {
-        o.wrong = "version went back: map " + std::to_string(last_.map) + " -> " +
-                  std::to_string(a->versions.map) + ", graph " + std::to_string(last_.graph) +
-                  " -> " + std::to_string(a->versions.graph);
+      if (v.map_version < last_.map_version || v.graph_version < last_.graph_version) {
+        o.wrong = "version went back: map " + std::to_string(last_.map_version) + " -> " +
+                  std::to_string(v.map_version) + ", graph " + std::to_string(last_.graph_version) +
+                  " -> " + std::to_string(v.graph_version);
       }
-      last_.map = std::max(last_.map, a->versions.map);
-      last_.graph = std::max(last_.graph, a->versions.graph);
+      last_.map_version = std::max(last_.map_version, v.map_version);
+      last_.graph_version = std::max(last_.graph_version, v.graph_version);
       return o;
     }
     const bool timed_out = a.error().find("no reply") != std::string::npos;
@@ -158,7 +174,7 @@ class Asker {
   std::mt19937 rng_;
   int points_;
   double res_ = 0.01;
-  Versions last_;
+  MapVersion last_;
 };
 
 std::vector<std::string> split(const std::string& s) {
@@ -210,8 +226,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   Asker asker(**client, seed, points);
-  if (auto s = (*client)->stats(); s && s->versions.resolution > 0.0)
-    asker.set_resolution(s->versions.resolution);
+  if (auto s = (*client)->summary(); s && s->resolution_m > 0.0)
+    asker.set_resolution(s->resolution_m);
   if (start_at_ms > 0) {
     std::this_thread::sleep_until(
         std::chrono::system_clock::time_point(std::chrono::milliseconds(start_at_ms)));

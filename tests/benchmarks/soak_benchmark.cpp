@@ -188,9 +188,9 @@ int main(int argc, char** argv) {
     for (const auto& [name, pid] : pids) s.rss_kb[name] = rgbd::bench::rss_kb(pid);
     if (auto st = watcher->latest("slam_server")) s.slam_frames = st->frames_out;
     if (auto st = watcher->latest("map_server")) s.slam_keyframes = st->frames_in;
-    if (auto st = (*stats_client)->stats()) {
+    if (auto st = (*stats_client)->summary()) {
       s.map_keyframes = st->keyframes;
-      s.map_nodes = st->nodes;
+      s.map_nodes = st->tree_nodes;
       s.map_bytes = st->memory_bytes;
     }
     const auto state =

@@ -25,7 +25,43 @@ namespace {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-using planner::Occupancy;
+
+RayQuery ray_query(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                   double max_range_m = 0.0) {
+  RayQuery q;
+  q.origin = origin;
+  q.direction = direction;
+  q.max_range_m = max_range_m;
+  return q;
+}
+
+BoxQuery box_query(const Eigen::Vector3d& min, const Eigen::Vector3d& max, bool centres = false,
+                   size_t max_centres = 0) {
+  BoxQuery q;
+  q.min = min;
+  q.max = max;
+  q.want_occupied_centres = centres;
+  q.max_centres = max_centres;
+  return q;
+}
+
+PointsQuery points_query(std::vector<Eigen::Vector3d> points) {
+  PointsQuery q;
+  q.points = std::move(points);
+  return q;
+}
+
+// Over [min.x, max.x) x [min.y, max.y), voxels with z in [min.z, max.z].
+ElevationQuery elevation_query(const Eigen::Vector3d& min, const Eigen::Vector3d& max,
+                               double cell_size_m) {
+  ElevationQuery q;
+  q.min_xy = min.head<2>();
+  q.max_xy = max.head<2>();
+  q.z_min = min.z();
+  q.z_max = max.z();
+  q.cell_size_m = cell_size_m;
+  return q;
+}
 
 const std::string kBin = RGBD_BIN_DIR;
 const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
@@ -77,57 +113,57 @@ TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
   ASSERT_TRUE(planner);
   ASSERT_TRUE(planner->wait_for_server(30s)) << mapper.output();
   // Queries are answered while the map is being built.
-  auto early = planner->stats();
+  auto early = planner->summary();
   ASSERT_TRUE(early.ok()) << early.error();
 
   ASSERT_EQ(agent.wait(300s), 0) << agent.output();
   ASSERT_EQ(server.wait(120s), 0) << server.output();
   // slam_server leaves only after every reader acknowledged keyframes and
   // graph; the map then settles once its worker has integrated them.
-  auto stats = planner->stats();
-  for (int i = 0; i < 100 && stats.ok() && stats->versions.graph == 0; ++i) {
+  auto stats = planner->summary();
+  for (int i = 0; i < 100 && stats.ok() && stats->version.graph_version == 0; ++i) {
     std::this_thread::sleep_for(100ms);
-    stats = planner->stats();
+    stats = planner->summary();
   }
   ASSERT_TRUE(stats.ok()) << stats.error();
   EXPECT_GE(stats->keyframes, 5u);
-  EXPECT_GT(stats->nodes, 1000u);
-  EXPECT_GT(stats->versions.graph, 0u);
+  EXPECT_GT(stats->tree_nodes, 1000u);
+  EXPECT_GT(stats->version.graph_version, 0u);
 
   // The scene is about a metre in front of the first camera (z forward):
   // near the camera is free, a ray straight ahead hits the scene.
-  auto ray = planner->cast_ray({0, 0, 0}, {0, 0, 1}, 4.0);
+  auto ray = planner->cast_ray(ray_query({0, 0, 0}, {0, 0, 1}, 4.0));
   ASSERT_TRUE(ray.ok()) << ray.error();
-  EXPECT_EQ(ray->result, Occupancy::kOccupied);
-  EXPECT_GT(ray->distance, 0.4);
-  EXPECT_LT(ray->distance, 3.0);
-  auto box = planner->box({-1.5, -1.5, 0.0}, {1.5, 1.5, 3.0}, true, 50);
+  EXPECT_EQ(ray->outcome, RayOutcome::kHit);
+  EXPECT_GT(ray->distance_m, 0.4);
+  EXPECT_LT(ray->distance_m, 3.0);
+  auto box = planner->query_box(box_query({-1.5, -1.5, 0.0}, {1.5, 1.5, 3.0}, true, 50));
   ASSERT_TRUE(box.ok()) << box.error();
   EXPECT_GT(box->occupied, 100u);
   EXPECT_GT(box->free, 1000u);
   ASSERT_EQ(box->occupied_centres.size(), 50u);
-  EXPECT_TRUE(box->truncated);
+  EXPECT_TRUE(box->centres_truncated);
   const Eigen::Vector3d occupied = box->occupied_centres.front();
-  const Eigen::Vector3d free_point(0.0, 0.0, 0.3 * ray->distance);
-  auto points = planner->occupancy({occupied, free_point, {40.0, 40.0, 40.0}});
+  const Eigen::Vector3d free_point(0.0, 0.0, 0.3 * ray->distance_m);
+  auto points = planner->query_points(points_query({occupied, free_point, {40.0, 40.0, 40.0}}));
   ASSERT_TRUE(points.ok()) << points.error();
   EXPECT_EQ(points->points[0].state, Occupancy::kOccupied);
   EXPECT_EQ(points->points[1].state, Occupancy::kFree);
   EXPECT_EQ(points->points[2].state, Occupancy::kUnknown);
-  auto grid = planner->elevation({-1.0, -1.0, -1.0}, {1.0, 1.0, 3.0}, 0.1);
+  auto grid = planner->elevation_grid(elevation_query({-1.0, -1.0, -1.0}, {1.0, 1.0, 3.0}, 0.1));
   ASSERT_TRUE(grid.ok()) << grid.error();
-  EXPECT_EQ(grid->cols, 20u);
-  EXPECT_EQ(grid->rows, 20u);
-  auto bytes = planner->full_map();
+  EXPECT_EQ(grid->cols, 20);
+  EXPECT_EQ(grid->rows, 20);
+  auto bytes = planner->map_bytes(MapFormat::kBinary);
   ASSERT_TRUE(bytes.ok()) << bytes.error();
-  EXPECT_GT(bytes->size(), 1000u);
+  EXPECT_GT(bytes->bytes.size(), 1000u);
 
   // Bad requests get an error reply, and the server goes on answering.
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(planner->occupancy({{nan, 0, 0}}).ok());
-  EXPECT_FALSE(planner->box({1, 1, 1}, {0, 0, 0}).ok());
-  EXPECT_FALSE(planner->elevation({-1e4, -1e4, 0}, {1e4, 1e4, 1}, 0.01).ok());
-  EXPECT_FALSE(planner->cast_ray({0, 0, 0}, {0, 0, 0}).ok());
+  EXPECT_FALSE(planner->query_points(points_query({{nan, 0, 0}})).ok());
+  EXPECT_FALSE(planner->query_box(box_query({1, 1, 1}, {0, 0, 0})).ok());
+  EXPECT_FALSE(planner->elevation_grid(elevation_query({-1e4, -1e4, 0}, {1e4, 1e4, 1}, 0.01)).ok());
+  EXPECT_FALSE(planner->cast_ray(ray_query({0, 0, 0}, {0, 0, 0})).ok());
   auto escape = planner->save("../escape.bt");
   ASSERT_FALSE(escape.ok());
   EXPECT_NE(escape.error().find("file name"), std::string::npos) << escape.error();
@@ -150,7 +186,7 @@ TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
   test::ChildProcess resumed(map_server_args({"--load", path("map.ot")}), path("resumed.log"));
   auto second = client();
   ASSERT_TRUE(second && second->wait_for_server(30s)) << resumed.output();
-  auto again = second->occupancy({occupied, free_point});
+  auto again = second->query_points(points_query({occupied, free_point}));
   ASSERT_TRUE(again.ok()) << again.error();
   EXPECT_EQ(again->points[0].state, Occupancy::kOccupied);
   EXPECT_EQ(again->points[1].state, Occupancy::kFree);

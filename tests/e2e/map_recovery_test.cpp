@@ -91,7 +91,7 @@ TEST_F(MapRecovery, KilledMapServerResumesFromItsAutosaveAndIntegratesNoKeyframe
   uint64_t before = 0;
   for (int i = 0; i < 300 && before < 3; ++i) {
     std::this_thread::sleep_for(50ms);
-    if (auto s = planner->stats(); s.ok()) before = s->keyframes;
+    if (auto s = planner->summary(); s.ok()) before = s->keyframes;
   }
   ASSERT_GE(before, 3u) << first->output();
   std::this_thread::sleep_for(1200ms);
@@ -111,7 +111,7 @@ TEST_F(MapRecovery, KilledMapServerResumesFromItsAutosaveAndIntegratesNoKeyframe
   double answered_ms = -1.0;
   uint64_t resumed_keyframes = 0;
   while (ms_since(restart) < 30000.0) {
-    if (auto s = planner->stats(); s.ok() && s->nodes > 0) {
+    if (auto s = planner->summary(); s.ok() && s->tree_nodes > 0) {
       answered_ms = ms_since(restart);
       resumed_keyframes = s->keyframes;
       break;
@@ -131,16 +131,20 @@ TEST_F(MapRecovery, KilledMapServerResumesFromItsAutosaveAndIntegratesNoKeyframe
   // slam_server left after the map server acknowledged keyframes and graph;
   // let the worker integrate them.
   for (int i = 0; i < 200; ++i) {
-    auto s = planner->stats();
-    if (s.ok() && s->keyframes == static_cast<uint64_t>(published) && s->versions.graph > 0) break;
+    auto s = planner->summary();
+    if (s.ok() && s->keyframes == static_cast<uint64_t>(published) && s->version.graph_version > 0)
+      break;
     std::this_thread::sleep_for(50ms);
   }
   const double caught_up_ms = ms_since(restart);
   // The map still answers, and a ray straight ahead of the first camera
   // hits the scene about a metre away.
-  auto ray = planner->cast_ray({0, 0, 0}, {0, 0, 1}, 4.0);
+  RayQuery ahead;
+  ahead.direction = {0, 0, 1};
+  ahead.max_range_m = 4.0;
+  auto ray = planner->cast_ray(ahead);
   ASSERT_TRUE(ray.ok()) << ray.error();
-  EXPECT_EQ(ray->result, planner::Occupancy::kOccupied);
+  EXPECT_EQ(ray->outcome, RayOutcome::kHit);
 
   second->signal(SIGTERM);
   ASSERT_EQ(second->wait(60s), 0) << second->output();

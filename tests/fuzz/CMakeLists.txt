@@ -36,7 +36,7 @@ rgbd_add_fuzzer(fuzz_frame_message SOURCES fuzz_frame_message.cpp LIBS rgbd_wire
 # --ci) would compile for this target alone.
 rgbd_add_fuzzer(fuzz_map_request
   SOURCES fuzz_map_request.cpp ${PROJECT_SOURCE_DIR}/map_server/dds/map_service.cpp
-  LIBS rgbd_map_core rgbd_idl)
+  LIBS rgbd_map_core rgbd_wire rgbd_idl)
 rgbd_add_fuzzer(fuzz_map_state SOURCES fuzz_map_state.cpp LIBS rgbd_map_core)
 rgbd_add_fuzzer(fuzz_map_update SOURCES fuzz_map_update.cpp LIBS rgbd_wire rgbd_idl)
 rgbd_add_fuzzer(fuzz_recording SOURCES fuzz_recording.cpp LIBS rgbd_recording)

@@ -30,3 +30,12 @@ rgbd_add_test(voxel_mirror_test
   SOURCES voxel_mirror_test.cpp
   LIBS rgbd_common
   LABELS map)
+
+# One planner function against MapQuery&: the in-process map and a
+# PlannerClient talking to a real MapNode over DDS (private domain, one-host
+# profile) serving that map give identical answers.
+rgbd_add_test(map_query_parity_test
+  SOURCES map_query_parity_test.cpp
+  LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sources rgbd_codecs
+  LABELS map)
+target_compile_definitions(map_query_parity_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -55,6 +55,17 @@ TEST(MapQueries, RayAlongTheOpticalAxisHitsTheSurfaceAtItsDepth) {
   EXPECT_EQ(short_ray->outcome, RayOutcome::kNoHit);
   EXPECT_NEAR(short_ray->distance_m, q.max_range_m, 1e-9);
 
+  // A non-positive range is the map's limit (20 m), in process as on the
+  // wire: the surface is found as with 4 m.
+  for (const double unset : {0.0, -1.0}) {
+    RayQuery limit = q;
+    limit.max_range_m = unset;
+    auto at_limit = desk_map().cast_ray(limit);
+    ASSERT_TRUE(at_limit.ok()) << at_limit.error();
+    EXPECT_EQ(at_limit->outcome, RayOutcome::kHit);
+    EXPECT_NEAR(at_limit->distance_m, hit->distance_m, 1e-9);
+  }
+
   // Straight up: the ceiling was never in view, the ray runs into unknown
   // space; ignoring unknown voxels it finds nothing within 1 m.
   q.direction = Eigen::Vector3d::UnitZ();
@@ -83,7 +94,7 @@ TEST(MapQueries, BoxCountsEveryVoxelOnceAndCapsTheCentres) {
   desk_top.want_occupied_centres = true;
   auto a = desk_map().query_box(desk_top);
   ASSERT_TRUE(a.ok()) << a.error();
-  EXPECT_EQ(a->voxel_size_m, 0.05);
+  EXPECT_EQ(a->resolution_m, 0.05);
   // 0.2 x 0.2 x 0.1 m in 5 cm voxels, aligned to the grid: 4 x 4 x 2 voxels
   // (or one more per axis where an edge falls inside a voxel).
   const uint64_t total = a->occupied + a->free + a->unknown;
@@ -132,6 +143,11 @@ TEST(MapQueries, ElevationGridShowsTheDeskTopAndFlagsUnknownCells) {
   EXPECT_EQ(grid->cols, 4);
   EXPECT_EQ(grid->rows, 3);
   ASSERT_EQ(grid->cells.size(), 12u);
+  // origin_xy is the centre of cell (0, 0).
+  EXPECT_NEAR(grid->origin_xy.x(), -0.725, 1e-12);
+  EXPECT_NEAR(grid->origin_xy.y(), 0.775, 1e-12);
+  EXPECT_EQ(grid->resolution_m, 0.05);
+  EXPECT_EQ(&grid->at(3, 2), &grid->cells[2 * 4 + 3]);
   for (const ElevationCell& c : grid->cells) {
     ASSERT_EQ(c.state, Occupancy::kOccupied);
     // The desk top is at 0.74 m: the top face of its voxel is 0.75.
@@ -193,8 +209,8 @@ TEST(MapQueries, BadRequestsGetAReasonNeverACrash) {
   ray.origin = {nan, 0, 0};
   expect_error(map.cast_ray(ray), "NaN origin");
   ray.origin = {0, 0, 1};
-  ray.max_range_m = -1.0;
-  expect_error(map.cast_ray(ray), "negative range");
+  ray.max_range_m = nan;
+  expect_error(map.cast_ray(ray), "NaN range");
   ray.max_range_m = inf;
   expect_error(map.cast_ray(ray), "infinite range");
   ray.max_range_m = map.config().limits.max_ray_range_m * 2;

@@ -1,6 +1,6 @@
-#include "map_server/core/map_types.hpp"
+#include "common/map_query.hpp"
 
-namespace rgbd::map {
+namespace rgbd {
 
 const char* to_string(Occupancy occupancy) {
   switch (occupancy) {
@@ -26,4 +26,14 @@ const char* to_string(RayOutcome outcome) {
   return "?";
 }
 
-}  // namespace rgbd::map
+const char* to_string(MapFormat format) {
+  switch (format) {
+    case MapFormat::kBinary:
+      return "binary";
+    case MapFormat::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+}  // namespace rgbd

@@ -1,0 +1,173 @@
+#pragma once
+
+// The one vocabulary of map queries: the requests and answers a planner
+// exchanges with the dense map, and the MapQuery interface that both the map
+// core (map_server/core, in process) and the planner client
+// (clients/planner, over DDS) implement. A planner written against
+// MapQuery& is tested on an in-process map and runs against the server
+// unchanged. Plain C++ and Eigen: no DDS, no OctoMap. The wire form of these
+// types and their one conversion live in common/dds/map_query_messages.hpp.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/result.hpp"
+
+namespace rgbd {
+
+// Which map an answer was computed on. map_version counts changes of the map
+// (keyframe integrated, re-integration swapped in, file loaded); it never
+// goes back within a map server. graph_version is the SLAM graph version
+// whose poses the map reflects (every keyframe within the re-integration
+// thresholds of that graph's pose), 0 before any graph and after a load.
+struct MapVersion {
+  uint64_t map_version = 0;
+  uint64_t graph_version = 0;
+};
+
+enum class Occupancy : uint8_t { kUnknown, kFree, kOccupied };
+const char* to_string(Occupancy occupancy);  // "unknown", "free", "occupied"
+
+// Every answer carries the version of the map it was computed on and the
+// map's voxel edge (resolution_m, metres).
+
+// --- occupancy of points ----------------------------------------------------
+struct PointsQuery {
+  std::vector<Eigen::Vector3d> points;  // world frame, 1 .. limits.max_points
+};
+struct PointOccupancy {
+  Occupancy state = Occupancy::kUnknown;
+  float probability = 0.5f;  // of the voxel holding the point; the prior 0.5 when unknown
+};
+struct PointsAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;
+  std::vector<PointOccupancy> points;  // parallel to the query's points
+};
+
+// --- ray cast ---------------------------------------------------------------
+struct RayQuery {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitX();  // need not be unit length
+  // Metres, at most limits.max_ray_range_m; <= 0: that limit. NaN and
+  // infinity are refused.
+  double max_range_m = 5.0;
+  bool ignore_unknown = false;  // true: unknown voxels are passed like free ones
+};
+enum class RayOutcome : uint8_t {
+  kHit,      // an occupied voxel within max range
+  kNoHit,    // only free (or ignored unknown) voxels up to max range
+  kUnknown,  // stopped at an unknown voxel (possibly the origin's)
+};
+const char* to_string(RayOutcome outcome);  // "hit", "no_hit", "unknown"
+struct RayAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;
+  RayOutcome outcome = RayOutcome::kNoHit;
+  // kHit / kUnknown: centre of the voxel where the ray stopped; kNoHit:
+  // origin + max range along the direction.
+  Eigen::Vector3d end = Eigen::Vector3d::Zero();
+  double distance_m = 0.0;  // from the origin to end
+};
+
+// --- axis-aligned box -------------------------------------------------------
+// Counts the voxels of the map's grid whose interior meets [min, max).
+struct BoxQuery {
+  Eigen::Vector3d min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d max = Eigen::Vector3d::Zero();  // > min on every axis
+  bool want_occupied_centres = false;
+  size_t max_centres = 0;  // 0: limits.max_box_centres; at most that
+};
+struct BoxAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;  // the voxel edge the counts are in
+  uint64_t occupied = 0;
+  uint64_t free = 0;
+  uint64_t unknown = 0;
+  // Centres of occupied voxels (map resolution) when asked for; truncated at
+  // the cap, in the octree's depth-first order.
+  std::vector<Eigen::Vector3d> occupied_centres;
+  bool centres_truncated = false;
+};
+
+// --- 2.5-D elevation grid ---------------------------------------------------
+// Cells of cell_size_m over [min_xy, max_xy) (the last row / column may
+// reach past max_xy), row-major with x fastest; each column looks at the
+// voxels intersecting [z_min, z_max].
+struct ElevationQuery {
+  Eigen::Vector2d min_xy = Eigen::Vector2d::Zero();
+  Eigen::Vector2d max_xy = Eigen::Vector2d::Zero();
+  double cell_size_m = 0.05;
+  double z_min = -1.0;
+  double z_max = 3.0;
+};
+struct ElevationCell {
+  // kOccupied: some voxel in the column is occupied, top_z is the top face of
+  // the highest one (where a foot would stand, to one voxel); kFree: voxels
+  // were observed and all are free; kUnknown: nothing observed in the column.
+  Occupancy state = Occupancy::kUnknown;
+  float top_z = 0.0f;  // only for kOccupied
+};
+struct ElevationAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;
+  int cols = 0;  // along x
+  int rows = 0;  // along y
+  double cell_size_m = 0.0;
+  // The CENTRE of cell (0, 0): min_xy + cell_size_m / 2. Cell (col, row) is
+  // centred at origin_xy + cell_size_m * (col, row). The wire carries the
+  // same (MapReply::grid_origin_x / _y).
+  Eigen::Vector2d origin_xy = Eigen::Vector2d::Zero();
+  std::vector<ElevationCell> cells;  // rows * cols, index row * cols + col
+
+  const ElevationCell& at(int col, int row) const {
+    return cells[static_cast<size_t>(row) * cols + col];
+  }
+};
+
+// --- whole map --------------------------------------------------------------
+enum class MapFormat : uint8_t {
+  kBinary,  // OctoMap .bt (writeBinaryConst): occupied/free per voxel, compact
+  kFull,    // OctoMap .ot (AbstractOcTree::write): log-odds per voxel
+};
+const char* to_string(MapFormat format);  // "binary", "full"
+struct MapBytes {
+  MapVersion version;
+  double resolution_m = 0.0;
+  MapFormat format = MapFormat::kBinary;
+  std::vector<uint8_t> bytes;  // the file's contents
+};
+
+// --- summary ----------------------------------------------------------------
+// What the map server's STATS request answers (the core's full statistics
+// are map::MapStats).
+struct MapSummary {
+  MapVersion version;
+  double resolution_m = 0.0;
+  uint64_t keyframes = 0;       // keyframes in the map
+  uint64_t tree_nodes = 0;      // of the published tree
+  uint64_t memory_bytes = 0;    // the published tree plus the kept keyframe clouds
+  uint64_t reintegrations = 0;  // completed re-integrations
+};
+
+// The queries a planner asks of the dense map. Validation is the map's
+// (its limits): a bad query gives the reason, never a crash. Both
+// implementations are thread-safe; the in-process one answers the same
+// query with the same answer as the server does on the same map.
+class MapQuery {
+ public:
+  virtual ~MapQuery() = default;
+
+  virtual Result<PointsAnswer> query_points(const PointsQuery& query) const = 0;
+  virtual Result<RayAnswer> cast_ray(const RayQuery& query) const = 0;
+  virtual Result<BoxAnswer> query_box(const BoxQuery& query) const = 0;
+  virtual Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const = 0;
+  virtual Result<MapBytes> map_bytes(MapFormat format) const = 0;
+  virtual Result<MapSummary> summary() const = 0;
+};
+
+}  // namespace rgbd

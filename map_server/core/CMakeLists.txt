@@ -11,6 +11,7 @@ add_library(rgbd_map_core STATIC
   map_files.cpp
   occupancy_map.cpp
   tree_queries.cpp
+  update_policy.cpp
   voxel_delta.cpp
 )
 target_link_libraries(rgbd_map_core

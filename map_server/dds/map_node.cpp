@@ -18,7 +18,7 @@
 #include "common/logging.hpp"
 #include "common/map_update.hpp"
 #include "common/timing.hpp"
-#include "map_server/core/voxel_delta.hpp"
+#include "map_server/core/update_policy.hpp"
 #include "map_server/dds/map_service.hpp"
 #include "rgbd_msg/rgbd_mapPubSubTypes.h"
 #include "rgbd_msg/rgbd_slamPubSubTypes.h"
@@ -52,13 +52,9 @@ struct MapNode::Impl {
   std::unique_ptr<StatusPub> status;
   std::unique_ptr<UpdatePub> updates;  // null when config().updates.period_s == 0
 
-  // What map/updates last published; the run() thread alone touches it.
-  struct UpdateState {
-    uint64_t sequence = 0;  // of the last publication
-    uint64_t map_version = 0;
-    std::vector<uint64_t> voxels;  // sorted, as published
-    bool force_snapshot = false;   // after a failed write some readers lack a delta
-  } published;
+  // When and what map/updates publishes (map core); the run() thread alone
+  // touches it.
+  std::optional<UpdatePolicy> update_policy;
 
   mutable std::mutex mutex;  // guards counters, refused, service
   MapNodeCounters counters;
@@ -149,44 +145,14 @@ struct MapNode::Impl {
     return s;
   }
 
-  // Publishes the occupied leaves if the map changed since the last
-  // publication (or nothing was published yet, so a viewer learns the map is
-  // empty): a snapshot on publications 1, 1 + n, 1 + 2n, ..., else the delta
-  // from the last one. The tree is held only while its leaves are copied;
-  // sorting and the diff run after read_tree let the worker go on.
+  // Sends what the update policy hands over (nothing when the map did not
+  // change since the last publication) and tells it how the send went.
   void publish_update() {
     const auto start = Clock::now();
-    std::vector<uint64_t> keys;
-    MapVersion version;
-    bool changed = false;
-    map->read_tree([&](const octomap::OcTree& tree, const MapVersion& v) {
-      version = v;
-      if (published.sequence > 0 && v.map_version == published.map_version) return;
-      changed = true;
-      collect_occupied_leaves(tree, keys);
-    });
-    if (!changed) return;
-    std::sort(keys.begin(), keys.end());
-
-    const MapConfig::Updates& config = map->config().updates;
-    MapUpdateRecord r;
-    r.sequence = published.sequence + 1;
-    const bool snapshot = published.force_snapshot ||
-                          (r.sequence - 1) % static_cast<uint64_t>(config.snapshot_every) == 0;
-    r.kind = snapshot ? MapUpdateKind::kSnapshot : MapUpdateKind::kDelta;
-    r.from_map_version = published.map_version;
-    r.map_version = version.map_version;
-    r.graph_version = version.graph_version;
-    // load() insists on the configured resolution, so it is the tree's.
-    r.resolution = map->config().tree.resolution_m;
-    r.occupied_total = keys.size();
-    if (snapshot) {
-      r.added = keys;
-    } else {
-      VoxelDelta d = diff_voxels(published.voxels, keys);
-      r.added = std::move(d.added);
-      r.removed = std::move(d.removed);
-    }
+    std::optional<MapUpdateRecord> update = update_policy->next(*map);
+    if (!update) return;
+    const MapUpdateRecord& r = *update;
+    const bool snapshot = r.kind == MapUpdateKind::kSnapshot;
     const double compute_ms =
         std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 
@@ -194,12 +160,7 @@ struct MapNode::Impl {
     const size_t bytes = rgbd_msg::MapUpdate::getCdrSerializedSize(msg);
     const Status sent = updates->publish(msg);
     if (!sent) log->warn("map/updates {}: {}", r.sequence, sent.error());
-    // Advance even on a failure: readers that missed it see a gap and wait,
-    // and the next publication is a snapshot, which brings them back.
-    published.sequence = r.sequence;
-    published.map_version = r.map_version;
-    published.voxels = std::move(keys);
-    published.force_snapshot = !sent;
+    update_policy->sent(sent.ok());
 
     if (r.sequence == 1) {
       log->info("map/updates: first publication, {} of version {}: {} voxels, {} bytes",
@@ -278,14 +239,16 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
   auto status = Impl::StatusPub::create(p, dds::kTopicMapStatus, dds::TopicQos::status());
   if (!status) return R::failure("status: " + status.error());
   n.status = std::move(status.value());
-  if (const MapConfig::Updates& u = map.config().updates; u.period_s > 0.0) {
-    // Twice the snapshot period: whatever a late joiner is handed starts
-    // with at most n - 1 deltas older than some snapshot, which it skips,
-    // and holds that snapshot with every delta after it.
+  if (UpdatePolicy policy(map.config().updates, map.config().tree.resolution_m); policy.enabled()) {
+    // The policy's history depth (twice the snapshot period): whatever a
+    // late joiner is handed starts with at most n - 1 deltas older than some
+    // snapshot, which it skips, and holds that snapshot with every delta
+    // after it.
     auto updates = Impl::UpdatePub::create(p, dds::kTopicMapUpdates,
-                                           dds::TopicQos::latched(2 * u.snapshot_every));
+                                           dds::TopicQos::latched(policy.history_depth()));
     if (!updates) return R::failure("updates: " + updates.error());
     n.updates = std::move(updates.value());
+    n.update_policy = std::move(policy);
   }
   n.log->info("on DDS domain {} (profile {})", options.domain, options.dds_profile);
   return R(std::move(node));
@@ -294,14 +257,13 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
 void MapNode::run(const std::atomic<bool>& stop) {
   Impl& n = *impl_;
   std::thread request_thread([&] { n.serve_requests(stop); });
-  const auto update_period = std::chrono::duration<double>(n.map->config().updates.period_s);
   auto last_status = Clock::now();
   auto last_report = Clock::now();
-  auto last_update = Clock::now();
   auto last_update_report = Clock::now();
   uint64_t reported_updates = 0;
   n.publish_status();
-  if (n.updates) n.publish_update();
+  // The first due() is at once: the first publication goes out now.
+  if (n.updates && n.update_policy->due(Clock::now())) n.publish_update();
   while (!stop) {
     const bool busy = n.ingest(10ms);
     const auto now = Clock::now();
@@ -309,10 +271,7 @@ void MapNode::run(const std::atomic<bool>& stop) {
       n.publish_status();
       last_status = now;
     }
-    if (n.updates && now - last_update >= update_period) {
-      n.publish_update();
-      last_update = now;
-    }
+    if (n.updates && n.update_policy->due(now)) n.publish_update();
     if (busy && now - last_report > 5s) {
       const MapStats s = n.map->stats();
       n.log->info(
@@ -323,7 +282,7 @@ void MapNode::run(const std::atomic<bool>& stop) {
       last_report = now;
     }
     if (n.updates && now - last_update_report > 10s) {
-      const uint64_t published = n.published.sequence;
+      const uint64_t published = n.update_policy->sequence();
       if (published != reported_updates) n.report_updates();
       reported_updates = published;
       last_update_report = now;

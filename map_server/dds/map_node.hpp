@@ -47,9 +47,9 @@ struct MapNodeCounters {
 // OccupancyMap (integration runs on the map's worker), map/request is
 // answered on a thread of its own with map/reply, map/status carries the
 // counters (refusals by reason), and map/updates the occupied leaves for
-// viewers (MapUpdateRecord: deltas, every n-th a snapshot, transient-local
-// history of 2n so a late joiner always finds a snapshot and what follows
-// it). DDS stays inside the .cpp.
+// viewers: the map core's UpdatePolicy decides when and what (deltas, every
+// n-th a snapshot, the writer's history depth), the node only sends what it
+// is handed. DDS stays inside the .cpp.
 class MapNode {
  public:
   static Result<std::unique_ptr<MapNode>> create(const MapNodeOptions& options, OccupancyMap& map);

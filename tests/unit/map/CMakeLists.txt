@@ -20,10 +20,11 @@ rgbd_add_test(map_service_test
   LABELS map)
 target_compile_definitions(map_service_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# map/updates: occupied leaves of real and hand-made trees, diffs (map core),
-# and the receiver's state machine (rgbd_common, no OctoMap).
+# map/updates: occupied leaves of real and hand-made trees, diffs and the
+# publication policy (map core), and the receiver's state machine
+# (rgbd_common, no OctoMap).
 rgbd_add_test(voxel_delta_test
-  SOURCES voxel_delta_test.cpp
+  SOURCES voxel_delta_test.cpp update_policy_test.cpp
   LIBS rgbd_map_core rgbd_sources rgbd_codecs
   LABELS map)
 rgbd_add_test(voxel_mirror_test

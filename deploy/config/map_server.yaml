@@ -32,6 +32,9 @@ limits:                        # per request
   max_box_centres: 100000
   max_grid_cells: 1000000
 
+worker:                        # the integration worker
+  queue_capacity: 64           # keyframes waiting for integration; a full queue makes the next one wait
+
 autosave:                      # periodic save by the map's worker; off unless both are set
   path: ""                     # .bt (occupancy) or .ot (log-odds); path + ".state" is for --resume
   period_s: 0

@@ -5,11 +5,14 @@
 find_package(octomap REQUIRED)
 
 add_library(rgbd_map_core STATIC
+  integration_worker.cpp
   key_update.cpp
   keyframe_cloud.cpp
   map_config.cpp
   map_files.cpp
   occupancy_map.cpp
+  persistence.cpp
+  tree_pair.cpp
   tree_queries.cpp
   update_policy.cpp
   voxel_delta.cpp

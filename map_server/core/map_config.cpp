@@ -101,6 +101,16 @@ void check(ConfigReader& r, const MapConfig::Limits& c) {
 }
 
 template <typename V>
+void fields(V& v, MapConfig::Worker& c) {
+  v.field("queue_capacity", c.queue_capacity);
+}
+
+void check(ConfigReader& r, const MapConfig::Worker& c) {
+  r.require(c.queue_capacity >= 1 && c.queue_capacity <= 100'000, "queue_capacity",
+            "in [1, 100000]");
+}
+
+template <typename V>
 void fields(V& v, MapConfig::Autosave& c) {
   v.field("path", c.path);
   v.field("period_s", c.period_s);
@@ -157,6 +167,7 @@ Result<MapConfig> MapConfig::from_yaml(const YAML::Node& root) {
   load_section(r, "sensor_model", c.sensor_model);
   load_section(r, "reintegration", c.reintegration);
   load_section(r, "limits", c.limits);
+  load_section(r, "worker", c.worker);
   load_section(r, "autosave", c.autosave);
   load_section(r, "updates", c.updates);
   r.reject_unknown_keys();
@@ -176,6 +187,7 @@ std::string MapConfig::to_yaml() const {
   emit_section(e, "sensor_model", sensor_model);
   emit_section(e, "reintegration", reintegration);
   emit_section(e, "limits", limits);
+  emit_section(e, "worker", worker);
   emit_section(e, "autosave", autosave);
   emit_section(e, "updates", updates);
   e << YAML::EndMap;

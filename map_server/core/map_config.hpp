@@ -58,6 +58,15 @@ struct MapConfig {
     size_t max_grid_cells = 1000000;    // elevation-grid cells
   } limits;
 
+  // The map's integration worker.
+  struct Worker {
+    // Keyframes that may wait for integration (each holds its packed cloud,
+    // about 0.5 MB at pixel_step 2). A keyframe submitted to a full queue
+    // waits for room (counted in MapStats::queue_full_waits); graphs are
+    // coalesced and never wait.
+    size_t queue_capacity = 64;  // 1 .. 100000
+  } worker;
+
   // Periodic save by the map's worker; off unless both are set.
   // Every autosave also writes path + ".state" for map_server --resume.
   struct Autosave {

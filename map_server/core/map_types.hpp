@@ -24,7 +24,13 @@ struct MapStats {
   // Everything the map holds: both copies of the tree, a loaded base tree,
   // the clouds (the tree figure estimated from the published copy).
   size_t total_memory_bytes = 0;
-  size_t queued = 0;  // keyframes / graphs waiting for the worker
+  size_t queued = 0;  // keyframes / graphs / loads waiting for the worker
+  // The bounded queue (see OccupancyMap): at most queue_capacity keyframes
+  // wait; a keyframe submitted to a full queue waits for room. Those waits
+  // and the time the submitters spent in them:
+  size_t queue_capacity = 0;
+  uint64_t queue_full_waits = 0;
+  double queue_full_wait_ms = 0.0;
   bool reintegrating = false;
   bool has_loaded_base = false;  // a loaded file lies under the keyframes
 

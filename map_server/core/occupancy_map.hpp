@@ -23,7 +23,16 @@ namespace rgbd::map {
 // query at any time.
 //
 // Integration runs on one worker thread owned by the map; submitting only
-// queues (keyframes in order, graphs coalesced to the newest).
+// queues (keyframes in order, graphs coalesced to the newest). The queue is
+// bounded (config.worker.queue_capacity keyframes): a keyframe submitted to
+// a full queue makes its caller wait until the worker took one, so memory
+// stays bounded and no keyframe is dropped; the waits are counted
+// (MapStats::queue_full_waits, queue_full_wait_ms). Graphs never wait.
+//
+// Inside, three parts (map_server/core/README.md): the tree pair below (the
+// only locks the queries touch), the integration worker (the one writer;
+// one lock for its queue and published statistics) and persistence (files,
+// the autosave run by the worker).
 //
 // Queries never wait for an integration. The map keeps two copies of the
 // tree: the worker casts a keyframe's rays once, applies them to the copy no
@@ -60,9 +69,9 @@ class OccupancyMap : public MapQuery {
   // Queues a keyframe: its cloud in the camera frame and T_world_cam. When a
   // graph already gave this keyframe a pose, that pose is used instead. The
   // map keeps the points (rounded to 1 mm; colours are not kept) for
-  // re-integration. Fails
-  // (and nothing is queued) on a non-finite or non-rigid pose, a pose outside
-  // the tree's extent, non-finite points, or an id already submitted.
+  // re-integration. Waits while the queue is full. Fails (and nothing is
+  // queued) on a non-finite or non-rigid pose, a pose outside the tree's
+  // extent, non-finite points, or an id already submitted.
   Status insert_keyframe(int64_t id, const KeyframeCloud& cloud, const Pose& T_world_cam);
   // Decodes the agent's frame on the calling thread (make_keyframe_cloud with
   // config().sensor) and queues it as above; the reason on failure.

@@ -49,6 +49,21 @@ TEST(MapConfig, RejectsUnknownKeysAndBadRanges) {
   EXPECT_FALSE(MapConfig::load("/nonexistent/map_server.yaml").ok());
 }
 
+TEST(MapConfig, WorkerQueueCapacityIsBounded) {
+  auto defaults = MapConfig::load("");
+  ASSERT_TRUE(defaults.ok());
+  EXPECT_EQ(defaults->worker.queue_capacity, 64u);
+  auto one = MapConfig::from_yaml(YAML::Load("worker: {queue_capacity: 1}"));
+  ASSERT_TRUE(one.ok()) << one.error();
+  EXPECT_EQ(one->worker.queue_capacity, 1u);
+  for (const char* bad : {"worker: {queue_capacity: 0}", "worker: {queue_capacity: 100001}",
+                          "worker: {capacity: 8}"}) {
+    auto r = MapConfig::from_yaml(YAML::Load(bad));
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.error().find("worker."), std::string::npos) << r.error();
+  }
+}
+
 TEST(MapConfig, UpdatesSectionIsValidated) {
   auto off = MapConfig::from_yaml(YAML::Load("updates: {period_s: 0, snapshot_every: 1}"));
   ASSERT_TRUE(off.ok()) << off.error();

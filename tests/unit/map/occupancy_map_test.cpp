@@ -217,6 +217,55 @@ TEST(OccupancyMap, AGraphPoseKnownBeforeTheKeyframeIsUsed) {
   EXPECT_EQ(map.stats().reintegrations_started, 0u);
 }
 
+// The worker's queue holds at most queue_capacity keyframes: submitting
+// faster than the worker integrates makes the submitter wait (counted), and
+// nothing is lost: the map equals one built with room to spare.
+TEST(OccupancyMap, AFullQueueMakesTheSubmitterWaitAndLosesNothing) {
+  const auto& scene = desk_scene();
+  MapConfig tight = test_config();
+  tight.worker.queue_capacity = 1;
+  // Clouds decoded up front, so that submitting is far faster than integrating.
+  std::vector<KeyframeCloud> clouds;
+  for (const KeyframeRecord& k : scene.keyframes) {
+    auto cloud = make_keyframe_cloud(k.frame, tight.sensor);
+    ASSERT_TRUE(cloud.ok()) << cloud.error();
+    clouds.push_back(std::move(*cloud));
+  }
+  const size_t n = 3 * clouds.size();
+  const auto feed = [&](OccupancyMap& map) {
+    for (size_t i = 0; i < n; ++i) {
+      const size_t k = i % clouds.size();
+      const Status s = map.insert_keyframe(static_cast<int64_t>(i + 1), clouds[k],
+                                           scene.keyframes[k].T_world_cam);
+      ASSERT_TRUE(s.ok()) << s.error();
+      EXPECT_LE(map.stats().queued, map.config().worker.queue_capacity);
+    }
+  };
+  OccupancyMap small(tight);
+  feed(small);
+  // A graph never waits for room, even while keyframes do.
+  GraphRecord graph;
+  graph.version = 1;
+  ASSERT_TRUE(small.apply_graph(graph).ok());
+  ASSERT_TRUE(small.wait_idle());
+  const MapStats s = small.stats();
+  EXPECT_EQ(s.queue_capacity, 1u);
+  EXPECT_GT(s.queue_full_waits, 0u);
+  EXPECT_GT(s.queue_full_wait_ms, 0.0);
+  EXPECT_EQ(s.keyframes_integrated, n);
+  EXPECT_EQ(s.keyframes, n);
+  EXPECT_EQ(s.queued, 0u);
+  EXPECT_EQ(s.version.graph_version, 1u);
+
+  MapConfig roomy = test_config();
+  roomy.worker.queue_capacity = 1000;
+  OccupancyMap big(roomy);
+  feed(big);
+  ASSERT_TRUE(big.wait_idle());
+  EXPECT_EQ(big.stats().queue_full_waits, 0u);
+  EXPECT_EQ(full_bytes(small), full_bytes(big));
+}
+
 TEST(OccupancyMap, RejectsBadKeyframesAndGraphs) {
   const auto& scene = desk_scene();
   OccupancyMap map(test_config());

@@ -73,6 +73,36 @@ TEST(MapService, ElevationReplyIsConsistentWithItsGrid) {
   }
 }
 
+// The fields added with the shared vocabulary reach the map: a ray that
+// ignores unknown space, and the map file in either format.
+TEST(MapService, IgnoreUnknownAndTheMapFormatTravelInTheRequest) {
+  rgbd_msg::MapRequest up = request(rgbd_msg::MAP_QUERY_RAY);
+  const Eigen::Vector3d camera = test::desk_scene().keyframes[0].T_world_cam.translation();
+  up.origin(vec(camera.x(), camera.y(), camera.z()));
+  up.direction(vec(0, 0, 1));
+  up.max_range(1.0);
+  const rgbd_msg::MapReply stops = answer_request(desk_map(), up, {}, nullptr);
+  ASSERT_TRUE(stops.ok()) << stops.error();
+  EXPECT_EQ(stops.ray_result(), rgbd_msg::OCCUPANCY_UNKNOWN);
+  up.ignore_unknown(true);
+  const rgbd_msg::MapReply passes = answer_request(desk_map(), up, {}, nullptr);
+  ASSERT_TRUE(passes.ok()) << passes.error();
+  EXPECT_EQ(passes.ray_result(), rgbd_msg::OCCUPANCY_FREE);
+  EXPECT_DOUBLE_EQ(passes.ray_distance(), 1.0);
+
+  for (const auto& [wire, format] : {std::pair{rgbd_msg::MAP_FORMAT_BINARY, MapFormat::kBinary},
+                                     std::pair{rgbd_msg::MAP_FORMAT_FULL, MapFormat::kFull}}) {
+    rgbd_msg::MapRequest r = request(rgbd_msg::MAP_QUERY_FULL_MAP);
+    r.format(wire);
+    const rgbd_msg::MapReply reply = answer_request(desk_map(), r, {}, nullptr);
+    ASSERT_TRUE(reply.ok()) << reply.error();
+    EXPECT_EQ(reply.octomap_format(), wire);
+    auto expected = desk_map().map_bytes(format);
+    ASSERT_TRUE(expected.ok());
+    EXPECT_EQ(reply.octomap(), expected->bytes);
+  }
+}
+
 TEST(MapService, BadRequestsGetErrorRepliesAndAreCountedByType) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   ServiceCounters counters;
@@ -98,11 +128,15 @@ TEST(MapService, BadRequestsGetErrorRepliesAndAreCountedByType) {
   ray.direction(vec(0, 0, 0));
   expect_refused(ray, "zero direction");
   expect_refused(request(static_cast<rgbd_msg::MapQueryType>(99)), "unknown type");
+  rgbd_msg::MapRequest format = request(rgbd_msg::MAP_QUERY_FULL_MAP);
+  format.format(static_cast<rgbd_msg::MapFileFormat>(7));
+  expect_refused(format, "unknown map format");
   EXPECT_EQ(counters.refused["points"], 1u);
   EXPECT_EQ(counters.refused["box"], 1u);
   EXPECT_EQ(counters.refused["elevation"], 1u);
   EXPECT_EQ(counters.refused["ray"], 1u);
   EXPECT_EQ(counters.refused["unknown"], 1u);
+  EXPECT_EQ(counters.refused["full_map"], 1u);
   EXPECT_EQ(counters.answered, 0u);
 }
 

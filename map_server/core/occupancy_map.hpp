@@ -60,8 +60,8 @@ namespace rgbd::map {
 class OccupancyMap : public MapQuery {
  public:
   explicit OccupancyMap(const MapConfig& config);
-  // Stops the worker (queued work is dropped) and autosaves if configured
-  // and the map changed since the last save.
+  // Stops the worker (queued work is dropped, a load waiting for it fails)
+  // and autosaves if configured and the map changed since the last save.
   ~OccupancyMap() override;
   OccupancyMap(const OccupancyMap&) = delete;
   OccupancyMap& operator=(const OccupancyMap&) = delete;

@@ -2,10 +2,12 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <future>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 #include <utility>
 
@@ -45,7 +47,8 @@ struct PlannerClient::Impl {
 
   mutable std::mutex mutex;
   std::map<uint64_t, std::promise<rgbd_msg::MapReply>> pending;  // guarded by mutex
-  ClientCounters counters;                                       // guarded by mutex
+  std::set<uint64_t> late_probes;  // probes given up on (guarded by mutex): not stray
+  ClientCounters counters;         // guarded by mutex
 
   // Replies to every client arrive here; ours go to their waiting caller.
   void dispatch() {
@@ -55,7 +58,7 @@ struct PlannerClient::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       auto it = pending.find(reply->request_id());
       if (it == pending.end()) {
-        ++counters.stray_replies;
+        if (late_probes.erase(reply->request_id()) == 0) ++counters.stray_replies;
         continue;
       }
       it->second.set_value(std::move(*reply));
@@ -108,6 +111,35 @@ struct PlannerClient::Impl {
     return reply;
   }
 
+  // Whether the server answers a STATS request within `timeout`. Not a
+  // query of the caller's: no counter moves, and a late answer is dropped
+  // quietly.
+  bool probe(std::chrono::milliseconds timeout) {
+    rgbd_msg::MapRequest request = dds::summary_request();
+    const uint64_t id = next_id++;
+    request.client_id(options.client_id);
+    request.request_id(id);
+    std::future<rgbd_msg::MapReply> answer;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      answer = pending[id].get_future();
+    }
+    if (Status sent = requests->publish(request); !sent) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        pending.erase(id);
+      }
+      std::this_thread::sleep_for(std::min<std::chrono::milliseconds>(timeout, 50ms));
+      return false;
+    }
+    if (answer.wait_for(timeout) == std::future_status::ready) return true;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (answer.wait_for(0ms) == std::future_status::ready) return true;
+    pending.erase(id);
+    late_probes.insert(id);
+    return false;
+  }
+
   // One query: its request, the reply, the answer decoded.
   template <typename Answer>
   Result<Answer> ask(rgbd_msg::MapRequest request) {
@@ -155,10 +187,21 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
 
 bool PlannerClient::wait_for_server(std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto left = [&] {
+    const auto l = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    return l > 0ms ? l : 0ms;
+  };
   if (!impl_->requests->wait_for_matched(1, timeout)) return false;
-  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-      deadline - std::chrono::steady_clock::now());
-  return impl_->replies->wait_for_matched(1, left > 0ms ? left : 0ms);
+  if (!impl_->replies->wait_for_matched(1, left())) return false;
+  // Both of our endpoints matched, but the server's reply writer may not
+  // have discovered our reply reader yet: a reply it sent before that would
+  // never arrive (volatile), and the first query would time out. So ask
+  // until one answer comes back.
+  while (left() > 0ms) {
+    if (impl_->probe(std::min<std::chrono::milliseconds>(left(), 250ms))) return true;
+  }
+  return false;
 }
 
 Result<PointsAnswer> PlannerClient::query_points(const PointsQuery& query) const {

@@ -44,7 +44,8 @@ class PlannerClient : public MapQuery {
   PlannerClient(const PlannerClient&) = delete;
   PlannerClient& operator=(const PlannerClient&) = delete;
 
-  // Waits until a map server matched both topics; false on timeout.
+  // Waits until a map server matched both topics and answers (a STATS
+  // request, repeated every 250 ms, that no counter sees); false on timeout.
   bool wait_for_server(std::chrono::milliseconds timeout);
 
   // MapQuery over DDS (the server's limits apply).

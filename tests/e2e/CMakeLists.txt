@@ -45,10 +45,11 @@ add_test(NAME systemd_units
 set_tests_properties(systemd_units PROPERTIES LABELS "deploy" SKIP_RETURN_CODE 77)
 
 # agent -> slam_server -> map_server with a planner client, then a restart
-# of the map server from its saved map.
+# of the map server from its saved map, where the same planner code makes the
+# same plan against the server and against that map loaded in process.
 rgbd_add_test(map_pipeline_test
   SOURCES map_pipeline_test.cpp
-  LIBS rgbd_planner_client
+  LIBS rgbd_planner_client rgbd_map_core
   LABELS e2e
   SERIAL)
 target_compile_definitions(map_pipeline_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -17,8 +17,10 @@
 #include <thread>
 
 #include "clients/planner/planner_client.hpp"
+#include "map_server/core/occupancy_map.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
+#include "tests/unit/map/planner_probe.hpp"
 
 namespace rgbd {
 namespace {
@@ -190,6 +192,17 @@ TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
   ASSERT_TRUE(again.ok()) << again.error();
   EXPECT_EQ(again->points[0].state, Occupancy::kOccupied);
   EXPECT_EQ(again->points[1].state, Occupancy::kFree);
+
+  // The same planner code on the same map, in process and against the
+  // server process, makes the same plan (both loaded map.ot with the default
+  // configuration).
+  map::OccupancyMap local(map::MapConfig{});
+  ASSERT_TRUE(local.load(path("map.ot")).ok());
+  ElevationQuery region = elevation_query({-1.0, -1.0, 0.0}, {1.0, 1.0, 3.0}, 0.1);
+  const test::Plan in_process = test::plan_footholds(local, region);
+  const test::Plan over_dds = test::plan_footholds(*second, region);
+  test::expect_same_plan(in_process, over_dds);
+  EXPECT_GT(in_process.footholds.size(), 50u);
   resumed.signal(SIGTERM);
   EXPECT_EQ(resumed.wait(60s), 0) << resumed.output();
 }

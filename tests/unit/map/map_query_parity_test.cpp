@@ -22,102 +22,13 @@
 #include "common/map_query.hpp"
 #include "map_server/dds/map_node.hpp"
 #include "map_test_scene.hpp"
+#include "planner_probe.hpp"
 
 namespace rgbd {
 namespace {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-// --- "planner" code: knows MapQuery only ------------------------------------
-
-// Where a foot may go along a strip: the elevation grid's occupied cells
-// whose centre is confirmed occupied just below the top, and whose
-// neighbourhood box has no more than a few occupied voxels above the top.
-struct Foothold {
-  int col = 0;
-  int row = 0;
-  float top_z = 0.0f;
-  Occupancy below = Occupancy::kUnknown;
-  uint64_t clutter = 0;
-};
-
-struct Plan {
-  MapVersion version;
-  std::vector<Foothold> footholds;
-  int unknown_cells = 0;
-  int free_cells = 0;
-  // A look straight down from above each foothold: where it lands.
-  std::vector<double> drop_m;
-  std::vector<RayOutcome> drop_outcome;
-  std::string error;
-};
-
-Plan plan_footholds(const MapQuery& map, const Eigen::Vector2d& min_xy,
-                    const Eigen::Vector2d& max_xy) {
-  Plan plan;
-  ElevationQuery q;
-  q.min_xy = min_xy;
-  q.max_xy = max_xy;
-  q.cell_size_m = 0.1;
-  q.z_min = -0.2;
-  q.z_max = 1.2;
-  auto grid = map.elevation_grid(q);
-  if (!grid) {
-    plan.error = grid.error();
-    return plan;
-  }
-  plan.version = grid->version;
-  PointsQuery below;
-  for (int row = 0; row < grid->rows; ++row) {
-    for (int col = 0; col < grid->cols; ++col) {
-      const ElevationCell& cell = grid->at(col, row);
-      if (cell.state == Occupancy::kUnknown) ++plan.unknown_cells;
-      if (cell.state == Occupancy::kFree) ++plan.free_cells;
-      if (cell.state != Occupancy::kOccupied) continue;
-      Foothold f;
-      f.col = col;
-      f.row = row;
-      f.top_z = cell.top_z;
-      plan.footholds.push_back(f);
-      const Eigen::Vector2d centre =
-          grid->origin_xy + grid->cell_size_m * Eigen::Vector2d(col, row);
-      below.points.emplace_back(centre.x(), centre.y(), cell.top_z - 0.5 * grid->resolution_m);
-    }
-  }
-  if (below.points.empty()) return plan;
-  auto occupancy = map.query_points(below);
-  if (!occupancy) {
-    plan.error = occupancy.error();
-    return plan;
-  }
-  for (size_t i = 0; i < plan.footholds.size(); ++i) {
-    Foothold& f = plan.footholds[i];
-    f.below = occupancy->points[i].state;
-    BoxQuery around;
-    around.min = {below.points[i].x() - 0.1, below.points[i].y() - 0.1, f.top_z + 0.01};
-    around.max = {below.points[i].x() + 0.1, below.points[i].y() + 0.1, f.top_z + 0.3};
-    auto box = map.query_box(around);
-    if (!box) {
-      plan.error = box.error();
-      return plan;
-    }
-    f.clutter = box->occupied;
-    RayQuery down;
-    down.origin = {below.points[i].x(), below.points[i].y(), 1.5};
-    down.direction = {0, 0, -1};
-    down.max_range_m = 0.0;  // the map's limit
-    down.ignore_unknown = true;
-    auto ray = map.cast_ray(down);
-    if (!ray) {
-      plan.error = ray.error();
-      return plan;
-    }
-    plan.drop_m.push_back(ray->distance_m);
-    plan.drop_outcome.push_back(ray->outcome);
-  }
-  return plan;
-}
 
 // --- the two maps -----------------------------------------------------------
 
@@ -195,28 +106,20 @@ TEST_F(MapQueryParity, APlannerGetsTheSameAnswersInProcessAndOverDds) {
   const MapQuery& core = *map_;
   const MapQuery& remote = *client_;
   // A strip in front of the desk, over it and past the back wall.
-  const Plan a = plan_footholds(core, {-0.9, 0.3}, {-0.3, 3.3});
-  const Plan b = plan_footholds(remote, {-0.9, 0.3}, {-0.3, 3.3});
-  ASSERT_TRUE(a.error.empty()) << a.error;
-  ASSERT_TRUE(b.error.empty()) << b.error;
+  ElevationQuery strip;
+  strip.min_xy = {-0.9, 0.3};
+  strip.max_xy = {-0.3, 3.3};
+  strip.cell_size_m = 0.1;
+  strip.z_min = -0.2;
+  strip.z_max = 1.2;
+  const test::Plan a = test::plan_footholds(core, strip);
+  const test::Plan b = test::plan_footholds(remote, strip);
+  test::expect_same_plan(a, b);
   // The plan is not trivial: the desk top and the floor, unknown space
   // behind the wall.
-  ASSERT_GT(a.footholds.size(), 20u);
+  EXPECT_GT(a.footholds.size(), 20u);
   EXPECT_GT(a.unknown_cells, 0);
-  expect_same_version(a.version, b.version);
   EXPECT_GT(a.version.map_version, 0u);
-  EXPECT_EQ(a.unknown_cells, b.unknown_cells);
-  EXPECT_EQ(a.free_cells, b.free_cells);
-  ASSERT_EQ(a.footholds.size(), b.footholds.size());
-  for (size_t i = 0; i < a.footholds.size(); ++i) {
-    EXPECT_EQ(a.footholds[i].col, b.footholds[i].col);
-    EXPECT_EQ(a.footholds[i].row, b.footholds[i].row);
-    EXPECT_EQ(a.footholds[i].top_z, b.footholds[i].top_z);
-    EXPECT_EQ(a.footholds[i].below, b.footholds[i].below);
-    EXPECT_EQ(a.footholds[i].clutter, b.footholds[i].clutter);
-  }
-  EXPECT_EQ(a.drop_m, b.drop_m);
-  EXPECT_EQ(a.drop_outcome, b.drop_outcome);
   int hits = 0;
   for (RayOutcome o : a.drop_outcome) hits += o == RayOutcome::kHit;
   EXPECT_GT(hits, 0);

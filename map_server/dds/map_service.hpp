@@ -22,10 +22,14 @@ struct ServiceCounters {
 };
 
 // Answers one planner request from the map: the DDS-free heart of the map
-// service (the node only moves samples). Never throws; anything wrong with
-// the request (NaN, inverted or huge regions, unknown type, a SAVE path
-// outside map_dir) gives ok == false with the reason. The reply carries the
-// request's correlation ids and the map and graph versions it reflects.
+// service (the node only moves samples). The request is decoded into the
+// shared query types and the answer encoded by the one conversion
+// (common/dds/map_query_messages.hpp), and the map answers through its
+// MapQuery calls, so a query over the wire gets the in-process answer.
+// Never throws; anything wrong with the request (NaN, inverted or huge
+// regions, unknown type or format, a SAVE path outside map_dir) gives
+// ok == false with the map's reason. The reply carries the request's
+// correlation ids and the map and graph versions it reflects.
 rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRequest& request,
                                   const SaveRules& save_rules, ServiceCounters* counters);
 

@@ -23,7 +23,16 @@ namespace rgbd::map {
 // query at any time.
 //
 // Integration runs on one worker thread owned by the map; submitting only
-// queues (keyframes in order, graphs coalesced to the newest).
+// queues (keyframes in order, graphs coalesced to the newest). The queue is
+// bounded (config.worker.queue_capacity keyframes): a keyframe submitted to
+// a full queue makes its caller wait until the worker took one, so memory
+// stays bounded and no keyframe is dropped; the waits are counted
+// (MapStats::queue_full_waits, queue_full_wait_ms). Graphs never wait.
+//
+// Inside, three parts (map_server/core/README.md): the tree pair below (the
+// only locks the queries touch), the integration worker (the one writer;
+// one lock for its queue and published statistics) and persistence (files,
+// the autosave run by the worker).
 //
 // Queries never wait for an integration. The map keeps two copies of the
 // tree: the worker casts a keyframe's rays once, applies them to the copy no
@@ -48,21 +57,21 @@ namespace rgbd::map {
 // arrive in id order).
 // Cost: one keyframe integration per keyframe in the map (see the map
 // benchmark), off the query path.
-class OccupancyMap {
+class OccupancyMap : public MapQuery {
  public:
   explicit OccupancyMap(const MapConfig& config);
-  // Stops the worker (queued work is dropped) and autosaves if configured
-  // and the map changed since the last save.
-  ~OccupancyMap();
+  // Stops the worker (queued work is dropped, a load waiting for it fails)
+  // and autosaves if configured and the map changed since the last save.
+  ~OccupancyMap() override;
   OccupancyMap(const OccupancyMap&) = delete;
   OccupancyMap& operator=(const OccupancyMap&) = delete;
 
   // Queues a keyframe: its cloud in the camera frame and T_world_cam. When a
   // graph already gave this keyframe a pose, that pose is used instead. The
   // map keeps the points (rounded to 1 mm; colours are not kept) for
-  // re-integration. Fails
-  // (and nothing is queued) on a non-finite or non-rigid pose, a pose outside
-  // the tree's extent, non-finite points, or an id already submitted.
+  // re-integration. Waits while the queue is full. Fails (and nothing is
+  // queued) on a non-finite or non-rigid pose, a pose outside the tree's
+  // extent, non-finite points, or an id already submitted.
   Status insert_keyframe(int64_t id, const KeyframeCloud& cloud, const Pose& T_world_cam);
   // Decodes the agent's frame on the calling thread (make_keyframe_cloud with
   // config().sensor) and queues it as above; the reason on failure.
@@ -77,14 +86,18 @@ class OccupancyMap {
   // timeout. For tests and tools.
   bool wait_idle(double timeout_s = 60.0) const;
 
-  // Queries: validated first (an error with the reason, never a crash or a
-  // stall), then answered from the published tree without waiting for the
-  // worker.
-  Result<PointsAnswer> query_points(const PointsQuery& query) const;
-  Result<RayAnswer> cast_ray(const RayQuery& query) const;
-  Result<BoxAnswer> query_box(const BoxQuery& query) const;
-  Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const;
-  Result<MapBytes> map_bytes(MapFormat format) const;
+  // MapQuery (common/map_query.hpp), in process: validated first against
+  // config().limits (an error with the reason, never a crash or a stall),
+  // then answered from the published tree without waiting for the worker.
+  // The map service answers its requests with these very calls.
+  Result<PointsAnswer> query_points(const PointsQuery& query) const override;
+  Result<RayAnswer> cast_ray(const RayQuery& query) const override;
+  Result<BoxAnswer> query_box(const BoxQuery& query) const override;
+  Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const override;
+  Result<MapBytes> map_bytes(MapFormat format) const override;
+  // The part of stats() a planner sees (never fails).
+  Result<MapSummary> summary() const override;
+
   MapStats stats() const;
   MapVersion version() const;
 

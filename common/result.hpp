@@ -7,9 +7,10 @@
 namespace rgbd {
 
 // A value or the reason why there is none. Libraries return this instead of
-// throwing or exiting, so that a caller can count and report a failure.
+// throwing or exiting, so that a caller can count and report a failure; one
+// that is dropped unread is a compile error (warnings are errors).
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
   static Result failure(std::string reason) {
@@ -36,7 +37,7 @@ class Result {
 };
 
 // Success or the reason of a failure, for operations without a value.
-class Status {
+class [[nodiscard]] Status {
  public:
   static Status success() { return Status(); }
   static Status failure(std::string reason) {

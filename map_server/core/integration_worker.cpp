@@ -53,47 +53,50 @@ IntegrationWorker::IntegrationWorker(const MapConfig& config, TreePair& trees)
 
 IntegrationWorker::~IntegrationWorker() {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     shared_.stopping = true;
   }
   work_cv_.notify_all();
   room_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
-  for (Job& job : shared_.queue)
-    if (auto* replace = std::get_if<ReplaceJob>(&job))
-      replace->done->set_value(Status::failure("the map shut down before the load"));
+  {
+    MutexLock lock(mutex_);
+    for (Job& job : shared_.queue)
+      if (auto* replace = std::get_if<ReplaceJob>(&job))
+        replace->done->set_value(Status::failure("the map shut down before the load"));
+  }
   autosave(true);
 }
 
 // --- submitting -----------------------------------------------------------------
 
 Status IntegrationWorker::submit_keyframe(int64_t id, PackedCloud cloud, const Pose& pose) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  if (shared_.stopping) return Status::failure("the map is shutting down");
-  if (!shared_.submitted_ids.insert(id).second) {
-    ++shared_.keyframes_rejected;
-    return Status::failure("already submitted");
-  }
-  if (shared_.queued_keyframes >= config_.worker.queue_capacity) {
-    // Back-pressure, see the class comment: the caller waits for room.
-    const auto start = Clock::now();
-    ++shared_.queue_full_waits;
-    room_cv_.wait(lock, [&] {
-      return shared_.stopping || shared_.queued_keyframes < config_.worker.queue_capacity;
-    });
-    shared_.queue_full_wait_ms += ms_since(start);
+  {
+    MutexLock lock(mutex_);
     if (shared_.stopping) return Status::failure("the map is shutting down");
+    if (!shared_.submitted_ids.insert(id).second) {
+      ++shared_.keyframes_rejected;
+      return Status::failure("already submitted");
+    }
+    if (shared_.queued_keyframes >= config_.worker.queue_capacity) {
+      // Back-pressure, see the class comment: the caller waits for room.
+      const auto start = Clock::now();
+      ++shared_.queue_full_waits;
+      while (!shared_.stopping && shared_.queued_keyframes >= config_.worker.queue_capacity)
+        room_cv_.wait(mutex_);
+      shared_.queue_full_wait_ms += ms_since(start);
+      if (shared_.stopping) return Status::failure("the map is shutting down");
+    }
+    shared_.queue.push_back(KeyframeJob{id, std::move(cloud), pose});
+    ++shared_.queued_keyframes;
   }
-  shared_.queue.push_back(KeyframeJob{id, std::move(cloud), pose});
-  ++shared_.queued_keyframes;
-  lock.unlock();
   work_cv_.notify_one();
   return Status::success();
 }
 
 Status IntegrationWorker::submit_graph(const GraphRecord& graph) {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     if (shared_.stopping)
       return Status::failure("graph " + std::to_string(graph.version) +
                              ": the map is shutting down");
@@ -119,7 +122,7 @@ Status IntegrationWorker::replace(ResumeState state) {
   auto done = std::make_shared<std::promise<Status>>();
   std::future<Status> result = done->get_future();
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     if (shared_.stopping) return Status::failure("the map is shutting down");
     shared_.queue.push_back(ReplaceJob{std::move(state), done});
   }
@@ -128,24 +131,27 @@ Status IntegrationWorker::replace(ResumeState state) {
 }
 
 void IntegrationWorker::count_rejected_keyframe() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   ++shared_.keyframes_rejected;
 }
 
 void IntegrationWorker::count_received_graph() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   ++shared_.graphs_received;
 }
 
 bool IntegrationWorker::wait_idle(double timeout_s) const {
-  std::unique_lock<std::mutex> lock(mutex_);
-  return idle_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] {
-    return shared_.queue.empty() && !shared_.busy && !shared_.reintegrating;
-  });
+  MutexLock lock(mutex_);
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(timeout_s));
+  while (!shared_.queue.empty() || shared_.busy || shared_.reintegrating)
+    if (idle_cv_.wait_until(mutex_, deadline) == std::cv_status::timeout)
+      return shared_.queue.empty() && !shared_.busy && !shared_.reintegrating;
+  return true;
 }
 
 MapStats IntegrationWorker::stats() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   MapStats s = shared_.work;
   s.keyframes_rejected = shared_.keyframes_rejected;
   s.graphs_received = shared_.graphs_received;
@@ -160,7 +166,7 @@ MapStats IntegrationWorker::stats() const {
 // --- the worker thread ------------------------------------------------------------
 
 void IntegrationWorker::publish_stats() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(mutex_);
   shared_.work = work_;
 }
 
@@ -168,18 +174,18 @@ void IntegrationWorker::run() {
   for (;;) {
     std::optional<Job> job;
     {
-      std::unique_lock<std::mutex> lock(mutex_);
-      const auto ready = [&] {
-        return shared_.stopping || !shared_.queue.empty() || reintegration_.has_value();
-      };
+      MutexLock lock(mutex_);
       std::optional<Clock::time_point> wake;
       if (autosave_.enabled()) wake = autosave_.next_due();
       if (pending_graph_version_ && !awaiting_.empty())
         wake = wake ? std::min(*wake, resume_deadline_) : resume_deadline_;
-      if (wake)
-        work_cv_.wait_until(lock, *wake, ready);
-      else
-        work_cv_.wait(lock, ready);
+      while (!shared_.stopping && shared_.queue.empty() && !reintegration_.has_value()) {
+        if (!wake) {
+          work_cv_.wait(mutex_);
+        } else if (work_cv_.wait_until(mutex_, *wake) == std::cv_status::timeout) {
+          break;  // the autosave or the resume deadline is due
+        }
+      }
       if (shared_.stopping) return;
       if (!shared_.queue.empty()) {
         job = std::move(shared_.queue.front());
@@ -198,7 +204,7 @@ void IntegrationWorker::run() {
     release_pending_graph();
     autosave(false);
     {
-      std::lock_guard<std::mutex> lock(mutex_);
+      MutexLock lock(mutex_);
       shared_.work = work_;
       shared_.busy = false;
       shared_.reintegrating = reintegration_.has_value() || pending_graph_version_.has_value();
@@ -356,7 +362,7 @@ void IntegrationWorker::process(ReplaceJob& job) {
   reintegration_.reset();
   pending_graph_version_.reset();
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(mutex_);
     for (const auto& [id, entry] : keyframes_) shared_.submitted_ids.erase(id);
     for (const auto& [id, pose] : awaiting_) shared_.submitted_ids.erase(id);
   }

@@ -24,13 +24,11 @@
 // destructor after it joined).
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <future>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <set>
 #include <string>
@@ -44,6 +42,7 @@
 
 #include "common/result.hpp"
 #include "common/slam_records.hpp"
+#include "common/thread_annotations.hpp"
 #include "common/types.hpp"
 #include "map_server/core/key_update.hpp"
 #include "map_server/core/keyframe_cloud.hpp"
@@ -122,16 +121,16 @@ class IntegrationWorker {
   void finish_reintegration();
   void integrate(const PackedCloud& cloud, const Pose& pose, KeyUpdate& out);
   void autosave(bool force);
-  void publish_stats();  // work_ -> shared_.work (under mutex_)
+  void publish_stats() EXCLUDES(mutex_);  // work_ -> shared_.work
 
   const MapConfig config_;
   TreePair& trees_;
 
   // --- shared with the callers, guarded by mutex_ ---
-  mutable std::mutex mutex_;
-  std::condition_variable work_cv_;          // the worker waits for jobs
-  mutable std::condition_variable idle_cv_;  // wait_idle()
-  std::condition_variable room_cv_;          // submit_keyframe() waits for room
+  mutable Mutex mutex_;
+  ConditionVariable work_cv_;          // the worker waits for jobs
+  mutable ConditionVariable idle_cv_;  // wait_idle()
+  ConditionVariable room_cv_;          // submit_keyframe() waits for room
   struct Shared {
     std::deque<Job> queue;
     size_t queued_keyframes = 0;  // KeyframeJobs in queue (bounded)
@@ -146,7 +145,7 @@ class IntegrationWorker {
     uint64_t graphs_received = 0;
     uint64_t queue_full_waits = 0;
     double queue_full_wait_ms = 0.0;
-  } shared_;
+  } shared_ GUARDED_BY(mutex_);
 
   // --- the worker's own ---
   struct Entry {

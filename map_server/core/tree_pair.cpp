@@ -11,7 +11,7 @@ TreePair::TreePair(const MapConfig& config) : size_(std::make_shared<const Cache
 }
 
 MapVersion TreePair::version() const {
-  std::lock_guard<std::mutex> select(select_mutex_);
+  MutexLock select(select_mutex_);
   return published_;
 }
 
@@ -36,12 +36,12 @@ TreePair::Size TreePair::size() const {
 }
 
 int TreePair::front_index() const {
-  std::lock_guard<std::mutex> select(select_mutex_);
+  MutexLock select(select_mutex_);
   return front_;
 }
 
 void TreePair::switch_front(int slot, const uint64_t* graph_version) {
-  std::lock_guard<std::mutex> select(select_mutex_);
+  MutexLock select(select_mutex_);
   front_ = slot;
   ++published_.map_version;
   if (graph_version) published_.graph_version = *graph_version;
@@ -62,12 +62,12 @@ void TreePair::install(std::unique_ptr<octomap::OcTree> tree, uint64_t graph_ver
 }
 
 void TreePair::set_graph_version(uint64_t graph_version) {
-  std::lock_guard<std::mutex> select(select_mutex_);
+  MutexLock select(select_mutex_);
   published_.graph_version = graph_version;
 }
 
 void TreePair::raise_map_version(uint64_t at_least) {
-  std::lock_guard<std::mutex> select(select_mutex_);
+  MutexLock select(select_mutex_);
   published_.map_version = std::max(published_.map_version, at_least);
 }
 

@@ -25,6 +25,7 @@
 #include <octomap/OcTree.h>
 
 #include "common/map_query.hpp"
+#include "common/thread_annotations.hpp"
 #include "map_server/core/key_update.hpp"
 #include "map_server/core/map_config.hpp"
 
@@ -45,7 +46,7 @@ class TreePair {
     const octomap::OcTree* tree = nullptr;
     MapVersion version;
     {
-      std::lock_guard<std::mutex> select(select_mutex_);
+      MutexLock select(select_mutex_);
       const Slot& slot = slots_[front_];
       lock = std::shared_lock<std::shared_mutex>(slot.mutex);
       tree = slot.tree.get();
@@ -99,9 +100,9 @@ class TreePair {
   void switch_front(int slot, const uint64_t* graph_version);
 
   std::array<Slot, 2> slots_;
-  mutable std::mutex select_mutex_;
-  int front_ = 0;         // guarded by select_mutex_
-  MapVersion published_;  // guarded by select_mutex_
+  mutable Mutex select_mutex_;
+  int front_ GUARDED_BY(select_mutex_) = 0;
+  MapVersion published_ GUARDED_BY(select_mutex_);
   // The last size() computed; replaced whole (std::atomic_load/store).
   struct CachedSize {
     uint64_t map_version = ~uint64_t{0};

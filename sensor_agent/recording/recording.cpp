@@ -260,9 +260,13 @@ struct RecordingWriter::Impl {
     return Status::success();
   }
 
-  Status fail(std::string reason) {
+  // Records the failure; later writes are refused with it.
+  void mark_failed(std::string reason) {
     state = State::kFailed;
-    failure = reason;
+    failure = std::move(reason);
+  }
+  Status fail(std::string reason) {
+    mark_failed(reason);
     return Status::failure(std::move(reason));
   }
 
@@ -344,23 +348,24 @@ Status RecordingWriter::close() {
   trailer->set_frame_count(impl.frames);
   trailer->set_closed_unix_ns(unix_time_ns());
   if (Status s = impl.write_record(); !s) {
-    if (impl.state != Impl::State::kFailed) impl.fail(s.error());
+    if (impl.state != Impl::State::kFailed) impl.mark_failed(s.error());
     return give_up();
   }
   // Without the fsync a power cut after the rename could leave the final
   // name pointing at an empty or half-written file.
   if (::fsync(impl.fd) != 0) {
-    impl.fail("cannot sync '" + impl.partial_path + "': " + errno_text());
+    impl.mark_failed("cannot sync '" + impl.partial_path + "': " + errno_text());
     return give_up();
   }
   const int fd = impl.fd;
   impl.fd = -1;
   if (::close(fd) != 0) {
-    impl.fail("cannot close '" + impl.partial_path + "': " + errno_text());
+    impl.mark_failed("cannot close '" + impl.partial_path + "': " + errno_text());
     return give_up();
   }
   if (std::rename(impl.partial_path.c_str(), impl.path.c_str()) != 0) {
-    impl.fail("cannot rename '" + impl.partial_path + "' to '" + impl.path + "': " + errno_text());
+    impl.mark_failed("cannot rename '" + impl.partial_path + "' to '" + impl.path +
+                     "': " + errno_text());
     return give_up();
   }
   sync_parent_directory(impl.path);

@@ -75,7 +75,8 @@ Backend::Backend(BackendConfig config, SnapshotCallback on_snapshot)
 }
 
 Backend::~Backend() {
-  finish();
+  // The final solve's failure is counted and logged by finish().
+  static_cast<void>(finish());
 }
 
 Status Backend::reject(const std::string& what, const std::string& reason) {
@@ -90,7 +91,8 @@ Status Backend::reject(const std::string& what, const std::string& reason) {
 void Backend::solve_now() {
   MutexLock lifecycle(lifecycle_mutex_);
   merge_pending();
-  solve_and_publish(config_.optimizer);
+  // A failed solve is counted and logged, the update stays in the graph.
+  static_cast<void>(solve_and_publish(config_.optimizer));
 }
 
 Status Backend::submit(KeyframeUpdate update) {
@@ -240,7 +242,8 @@ void Backend::worker_loop() {
       if (stopping_) return;  // finish() merges the rest and runs the final solve
     }
     merge_pending();
-    solve_and_publish(config_.optimizer);
+    // A failed solve is counted and logged; the next batch tries again.
+    static_cast<void>(solve_and_publish(config_.optimizer));
   }
 }
 

@@ -189,7 +189,11 @@ int main(int argc, char** argv) {
                        moved.linear();
       graph.keyframes.push_back({r.id, r.frame.stamp_ns, moved});
     }
-    map.apply_graph(graph);
+    if (const rgbd::Status applied = map.apply_graph(graph); !applied) {
+      std::fprintf(stderr, "map_integration_benchmark: graph refused: %s\n",
+                   applied.error().c_str());
+      return 1;
+    }
     map.wait_idle(3600.0);
     const rgbd::map::MapStats after = map.stats();
     std::printf("%-6.2f %13.1f %13.1f %13.1f %14.0f %11.1f %10zu %9.1f %10.1f %9.1f\n", res,

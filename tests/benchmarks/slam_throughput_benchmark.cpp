@@ -82,7 +82,9 @@ int main(int argc, char** argv) {
     for (const rgbd::RgbdFrame& frame : frames) pipeline.process(frame);
     slam_fps.push_back(frames.size() / seconds_since(start));
     const auto finish_start = Clock::now();
-    pipeline.finish();
+    if (const rgbd::Status finished = pipeline.finish(); !finished)
+      std::fprintf(stderr, "slam_throughput_benchmark: final solve: %s\n",
+                   finished.error().c_str());
     final_ms.push_back(seconds_since(finish_start) * 1e3);
     if (r == repetitions - 1) {
       stages = pipeline.frontend_timings().snapshot();
@@ -105,7 +107,9 @@ int main(int argc, char** argv) {
       pipeline.process(item.frame);
       ++n;
     }
-    pipeline.finish();
+    if (const rgbd::Status finished = pipeline.finish(); !finished)
+      std::fprintf(stderr, "slam_throughput_benchmark: final solve: %s\n",
+                   finished.error().c_str());
     offline_fps.push_back(n / seconds_since(start));
   }
 

@@ -3,7 +3,7 @@ rgbd_add_test(map_core_test
   SOURCES map_config_test.cpp keyframe_cloud_test.cpp key_update_test.cpp occupancy_map_test.cpp
           map_queries_test.cpp map_files_test.cpp map_resume_test.cpp
   LIBS rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
-  LABELS map)
+  LABELS map QUICK)
 target_compile_definitions(map_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Query latency while the worker integrates. Serial: it measures time.
@@ -17,7 +17,7 @@ rgbd_add_test(map_concurrency_test
 rgbd_add_test(map_service_test
   SOURCES map_service_test.cpp
   LIBS rgbd_map_node rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
-  LABELS map)
+  LABELS map QUICK)
 target_compile_definitions(map_service_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # map/updates: occupied leaves of real and hand-made trees, diffs and the
@@ -26,17 +26,17 @@ target_compile_definitions(map_service_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_S
 rgbd_add_test(voxel_delta_test
   SOURCES voxel_delta_test.cpp update_policy_test.cpp
   LIBS rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
-  LABELS map)
+  LABELS map QUICK)
 rgbd_add_test(voxel_mirror_test
   SOURCES voxel_mirror_test.cpp
   LIBS rgbd_common
-  LABELS map)
+  LABELS map QUICK)
 
 # One planner function against MapQuery&: the in-process map and a
 # PlannerClient talking to a real MapNode over DDS (private domain, one-host
 # profile) serving that map give identical answers.
 rgbd_add_test(map_query_parity_test
   SOURCES map_query_parity_test.cpp
-  LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sources rgbd_codecs
+  LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map)
 target_compile_definitions(map_query_parity_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

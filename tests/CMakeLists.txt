@@ -47,6 +47,14 @@ foreach(area common sources codecs dds wire recording agent eval backend slam no
 endforeach()
 add_subdirectory(e2e)
 add_subdirectory(security)
+
+# Clang's thread-safety analysis of the lock annotations (GUARDED_BY,
+# REQUIRES; common/thread_annotations.hpp) on every annotated source, with
+# this build's compile commands; GCC ignores them. Skipped without clang++.
+add_test(NAME thread_safety_analysis
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/static/check_thread_safety.py
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(thread_safety_analysis PROPERTIES LABELS "static" SKIP_RETURN_CODE 77)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt AND RGBD_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()

@@ -40,10 +40,9 @@ function(rgbd_add_test name)
   endif()
 endfunction()
 
-foreach(area common sources codecs dds wire recording agent eval backend slam node map viewer)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${area}/CMakeLists.txt)
-    add_subdirectory(unit/${area})
-  endif()
+# Unit tests: tests/unit/<folder> tests the source folder <folder>.
+foreach(area common sensor_agent slam_server map_server clients)
+  add_subdirectory(unit/${area})
 endforeach()
 add_subdirectory(e2e)
 add_subdirectory(security)

@@ -50,7 +50,7 @@
 #include "rgbd_msg/rgbd_slamPubSubTypes.h"
 #include "rgbd_msg/rgbd_statusPubSubTypes.h"
 #include "tests/process_util.hpp"
-#include "tests/unit/dds/dds_test_support.hpp"
+#include "tests/unit/common/dds/dds_test_support.hpp"
 
 namespace {
 

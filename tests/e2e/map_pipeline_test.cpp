@@ -20,7 +20,7 @@
 #include "map_server/core/occupancy_map.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
-#include "tests/unit/map/planner_probe.hpp"
+#include "tests/unit/map_server/core/planner_probe.hpp"
 
 namespace rgbd {
 namespace {

@@ -1,0 +1,3 @@
+foreach(part eval viewer)
+  add_subdirectory(${part})
+endforeach()

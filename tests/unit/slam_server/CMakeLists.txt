@@ -1,0 +1,3 @@
+foreach(part core dds)
+  add_subdirectory(${part})
+endforeach()

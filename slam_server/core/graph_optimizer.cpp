@@ -85,18 +85,17 @@ double elapsed_ms(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
-}  // namespace
+// Measurements whose keyframes and feature exist, and how many each feature
+// has: a feature seen once only fits itself to that one measurement and adds
+// unknowns without constraining any pose, so it stays out of the problem.
+struct UsableMeasurements {
+  std::map<FeatureId, int> count;
+  std::vector<const FeatureMeasurement*> measurements;
+};
 
-Result<OptimizationSummary> optimize_graph(PoseGraph& graph, const OptimizerConfig& config) {
-  const auto start = std::chrono::steady_clock::now();
-  OptimizationSummary out;
-
-  // Which measurements are usable, and how many each feature has: a feature
-  // seen once only fits itself to that one measurement and adds unknowns
-  // without constraining any pose, so it stays out of the problem.
-  std::map<FeatureId, int> measurement_count;
-  std::vector<const FeatureMeasurement*> usable_measurements;
-  usable_measurements.reserve(graph.measurements.size());
+UsableMeasurements usable_measurements(const PoseGraph& graph, OptimizationSummary& out) {
+  UsableMeasurements usable;
+  usable.measurements.reserve(graph.measurements.size());
   for (const FeatureMeasurement& m : graph.measurements) {
     const auto feature = graph.features.find(m.feature);
     if (feature == graph.features.end() || !graph.keyframes.count(m.keyframe) ||
@@ -104,116 +103,162 @@ Result<OptimizationSummary> optimize_graph(PoseGraph& graph, const OptimizerConf
       ++out.skipped_edges;
       continue;
     }
-    usable_measurements.push_back(&m);
-    ++measurement_count[m.feature];
+    usable.measurements.push_back(&m);
+    ++usable.count[m.feature];
+  }
+  return usable;
+}
+
+// The Ceres problem of eq. (1) over a graph: pose and feature blocks made as
+// residuals need them, the gauge, the solver's options, and the write-back.
+class GraphProblem {
+ public:
+  GraphProblem(PoseGraph& graph, const OptimizerConfig& config)
+      : graph_(graph), config_(config), problem_(problem_options()) {
+    if (config.robust_loss_scale > 0.0)
+      loss_ = std::make_unique<ceres::CauchyLoss>(config.robust_loss_scale);
   }
 
+  void add_measurements(const UsableMeasurements& usable, OptimizationSummary& out) {
+    for (const FeatureMeasurement* m : usable.measurements) {
+      if (usable.count.at(m->feature) < 2) continue;
+      const GraphFeature& feature = graph_.features.at(m->feature);
+      if (m->keyframe == feature.anchor) {
+        problem_.AddResidualBlock(make_anchor_feature_cost(m->p_kf, m->information), loss_.get(),
+                                  feature_block(m->feature));
+      } else {
+        problem_.AddResidualBlock(make_feature_cost(m->p_kf, m->information), loss_.get(),
+                                  pose_block(m->keyframe), pose_block(feature.anchor),
+                                  feature_block(m->feature));
+      }
+    }
+    for (const auto& [id, count] : usable.count)
+      if (count < 2) ++out.skipped_features;
+    out.skipped_features += static_cast<int>(graph_.features.size() - usable.count.size());
+  }
+
+  void add_pose_constraints(OptimizationSummary& out) {
+    ceres::LossFunction* pose_loss = config_.robust_pose_constraints ? loss_.get() : nullptr;
+    for (const PoseConstraint& c : graph_.pose_constraints) {
+      if (c.from == c.to || !graph_.keyframes.count(c.from) || !graph_.keyframes.count(c.to)) {
+        ++out.skipped_edges;
+        continue;
+      }
+      problem_.AddResidualBlock(make_pose_constraint_cost(c.T_from_to, c.information), pose_loss,
+                                pose_block(c.from), pose_block(c.to));
+    }
+    out.keyframes = static_cast<int>(pose_blocks_.size());
+    out.features = static_cast<int>(feature_blocks_.size());
+    out.residual_blocks = problem_.NumResidualBlocks();
+    out.residuals = problem_.NumResiduals();
+  }
+
+  // The gauge: fixed keyframes, or else the smallest id in the problem.
+  void fix_gauge(OptimizationSummary& out) {
+    for (auto& [id, block] : pose_blocks_)
+      if (graph_.keyframes.at(id).fixed) constant_.insert(id);
+    if (constant_.empty() && !pose_blocks_.empty()) constant_.insert(pose_blocks_.begin()->first);
+    for (KeyframeId id : constant_) problem_.SetParameterBlockConstant(pose_blocks_.at(id).data());
+    out.fixed_keyframes = static_cast<int>(constant_.size());
+  }
+
+  ceres::Solver::Options solver_options() {
+    ceres::Solver::Options options;
+    options.max_num_iterations = config_.max_iterations;
+    options.max_solver_time_in_seconds = config_.max_solver_time_s;
+    options.num_threads = config_.num_threads;
+    options.function_tolerance = config_.function_tolerance;
+    options.logging_type = ceres::SILENT;
+    options.minimizer_progress_to_stdout = false;
+    const bool schur =
+        config_.linear_solver == LinearSolver::kSparseSchur && !feature_blocks_.empty();
+    if (!schur) {
+      options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+      return options;
+    }
+    // A few dozen keyframes make a reduced system of a few hundred unknowns,
+    // cheaper to factor densely than to assemble as a sparse matrix.
+    const bool dense = static_cast<int>(pose_blocks_.size()) <= config_.dense_schur_max_keyframes;
+    options.linear_solver_type = dense ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
+    // Features first: eliminating them leaves the small reduced camera system.
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& [id, p] : feature_blocks_) ordering->AddElementToGroup(p.data(), 0);
+    for (auto& [id, block] : pose_blocks_) ordering->AddElementToGroup(block.data(), 1);
+    options.linear_solver_ordering = ordering;
+    return options;
+  }
+
+  ceres::Problem& problem() { return problem_; }
+
+  // The solved values back into the graph (the gauge's poses stay).
+  void write_back() {
+    for (const auto& [id, block] : pose_blocks_) {
+      if (!constant_.count(id)) graph_.keyframes.at(id).T_world_kf = from_pose_block(block);
+    }
+    for (const auto& [id, p] : feature_blocks_) graph_.features.at(id).p_anchor = p;
+  }
+
+ private:
+  static ceres::Problem::Options problem_options() {
+    ceres::Problem::Options options;
+    options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    return options;
+  }
+
+  double* pose_block(KeyframeId id) {
+    auto [it, inserted] = pose_blocks_.try_emplace(id);
+    if (inserted) {
+      it->second = to_pose_block(graph_.keyframes.at(id).T_world_kf);
+      problem_.AddParameterBlock(it->second.data(), kPoseBlockSize, &pose_manifold_);
+    }
+    return it->second.data();
+  }
+
+  double* feature_block(FeatureId id) {
+    auto [it, inserted] = feature_blocks_.try_emplace(id);
+    if (inserted) {
+      it->second = graph_.features.at(id).p_anchor;
+      problem_.AddParameterBlock(it->second.data(), 3);
+    }
+    return it->second.data();
+  }
+
+  PoseGraph& graph_;
+  const OptimizerConfig& config_;
   // Parameter blocks live in std::map nodes, whose addresses never move.
-  std::map<KeyframeId, PoseBlock> pose_blocks;
-  std::map<FeatureId, Eigen::Vector3d> feature_blocks;
+  std::map<KeyframeId, PoseBlock> pose_blocks_;
+  std::map<FeatureId, Eigen::Vector3d> feature_blocks_;
+  std::set<KeyframeId> constant_;
+  // Before the problem, which holds raw pointers to both.
+  PoseManifold pose_manifold_;
+  std::unique_ptr<ceres::LossFunction> loss_;
+  ceres::Problem problem_;
+};
 
-  // Declared before the problem: it holds raw pointers to both.
-  PoseManifold pose_manifold;
-  std::unique_ptr<ceres::LossFunction> loss;
-  if (config.robust_loss_scale > 0.0)
-    loss = std::make_unique<ceres::CauchyLoss>(config.robust_loss_scale);
+}  // namespace
 
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-
-  auto pose_block = [&](KeyframeId id) -> double* {
-    auto [it, inserted] = pose_blocks.try_emplace(id);
-    if (inserted) {
-      it->second = to_pose_block(graph.keyframes.at(id).T_world_kf);
-      problem.AddParameterBlock(it->second.data(), kPoseBlockSize, &pose_manifold);
-    }
-    return it->second.data();
-  };
-  auto feature_block = [&](FeatureId id) -> double* {
-    auto [it, inserted] = feature_blocks.try_emplace(id);
-    if (inserted) {
-      it->second = graph.features.at(id).p_anchor;
-      problem.AddParameterBlock(it->second.data(), 3);
-    }
-    return it->second.data();
-  };
-
-  for (const FeatureMeasurement* m : usable_measurements) {
-    if (measurement_count[m->feature] < 2) continue;
-    const GraphFeature& feature = graph.features.at(m->feature);
-    if (m->keyframe == feature.anchor) {
-      problem.AddResidualBlock(make_anchor_feature_cost(m->p_kf, m->information), loss.get(),
-                               feature_block(m->feature));
-    } else {
-      problem.AddResidualBlock(make_feature_cost(m->p_kf, m->information), loss.get(),
-                               pose_block(m->keyframe), pose_block(feature.anchor),
-                               feature_block(m->feature));
-    }
-  }
-  for (const auto& [id, count] : measurement_count)
-    if (count < 2) ++out.skipped_features;
-  out.skipped_features += static_cast<int>(graph.features.size() - measurement_count.size());
-
-  ceres::LossFunction* pose_loss = config.robust_pose_constraints ? loss.get() : nullptr;
-  for (const PoseConstraint& c : graph.pose_constraints) {
-    if (c.from == c.to || !graph.keyframes.count(c.from) || !graph.keyframes.count(c.to)) {
-      ++out.skipped_edges;
-      continue;
-    }
-    problem.AddResidualBlock(make_pose_constraint_cost(c.T_from_to, c.information), pose_loss,
-                             pose_block(c.from), pose_block(c.to));
-  }
-
-  out.keyframes = static_cast<int>(pose_blocks.size());
-  out.features = static_cast<int>(feature_blocks.size());
-  out.residual_blocks = problem.NumResidualBlocks();
-  out.residuals = problem.NumResiduals();
+Result<OptimizationSummary> optimize_graph(PoseGraph& graph, const OptimizerConfig& config) {
+  const auto start = std::chrono::steady_clock::now();
+  OptimizationSummary out;
+  const UsableMeasurements usable = usable_measurements(graph, out);
+  GraphProblem problem(graph, config);
+  problem.add_measurements(usable, out);
+  problem.add_pose_constraints(out);
   if (out.residual_blocks == 0) {
     out.converged = true;
     out.message = "nothing to optimize";
     out.solve_ms = elapsed_ms(start);
     return out;
   }
-
-  // The gauge: fixed keyframes, or else the smallest id in the problem.
-  std::set<KeyframeId> constant;
-  for (auto& [id, block] : pose_blocks)
-    if (graph.keyframes.at(id).fixed) constant.insert(id);
-  if (constant.empty() && !pose_blocks.empty()) constant.insert(pose_blocks.begin()->first);
-  for (KeyframeId id : constant) problem.SetParameterBlockConstant(pose_blocks.at(id).data());
-  out.fixed_keyframes = static_cast<int>(constant.size());
-
-  ceres::Solver::Options options;
-  options.max_num_iterations = config.max_iterations;
-  options.max_solver_time_in_seconds = config.max_solver_time_s;
-  options.num_threads = config.num_threads;
-  options.function_tolerance = config.function_tolerance;
-  options.logging_type = ceres::SILENT;
-  options.minimizer_progress_to_stdout = false;
-  const bool schur = config.linear_solver == LinearSolver::kSparseSchur && !feature_blocks.empty();
-  if (schur) {
-    // A few dozen keyframes make a reduced system of a few hundred unknowns,
-    // cheaper to factor densely than to assemble as a sparse matrix.
-    const bool dense = static_cast<int>(pose_blocks.size()) <= config.dense_schur_max_keyframes;
-    options.linear_solver_type = dense ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
-    // Features first: eliminating them leaves the small reduced camera system.
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (auto& [id, p] : feature_blocks) ordering->AddElementToGroup(p.data(), 0);
-    for (auto& [id, block] : pose_blocks) ordering->AddElementToGroup(block.data(), 1);
-    options.linear_solver_ordering = ordering;
-  } else {
-    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  }
-
+  problem.fix_gauge(out);
+  const ceres::Solver::Options options = problem.solver_options();
   std::string why;
   if (!options.IsValid(&why))
     return Result<OptimizationSummary>::failure("invalid solver options: " + why);
 
   ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-
+  ceres::Solve(options, &problem.problem(), &summary);
   out.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
   out.initial_cost = summary.initial_cost;
   out.final_cost = summary.final_cost;
@@ -221,11 +266,7 @@ Result<OptimizationSummary> optimize_graph(PoseGraph& graph, const OptimizerConf
   out.message = summary.message;
   if (!summary.IsSolutionUsable())
     return Result<OptimizationSummary>::failure("solver failed: " + summary.message);
-
-  for (const auto& [id, block] : pose_blocks) {
-    if (!constant.count(id)) graph.keyframes.at(id).T_world_kf = from_pose_block(block);
-  }
-  for (const auto& [id, p] : feature_blocks) graph.features.at(id).p_anchor = p;
+  problem.write_back();
   out.solve_ms = elapsed_ms(start);
   return out;
 }

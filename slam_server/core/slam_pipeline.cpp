@@ -105,23 +105,7 @@ SlamPipeline::FrameOutput SlamPipeline::track_frame(const RgbdFrame& frame) {
       ->debug("frame {}: {} tracks after LK, {} VO inliers", frame.sequence, result.tracks,
               result.vo_inliers);
 
-  Localization at;
-  at.failure = vo.failure;
-  at.T_world_cam =
-      T_world_previous_ * (vo.ok ? vo.T_previous_current : tracker_.predicted_motion());
-  {
-    ScopedTimer timer(timings_, "frontend.refine");
-    localizer_.refine(map_.features, tracks_, at);
-  }
-  if (at.map_matches > 0) {
-    result.status = vo.ok ? TrackingStatus::kTracking : TrackingStatus::kMapOnly;
-  } else if (vo.ok) {
-    result.status = TrackingStatus::kVoOnly;
-  } else {
-    ScopedTimer timer(timings_, "frontend.recover");
-    recover(frame, prepared, depth, at, result);
-  }
-  at.T_world_cam = orthonormalized(at.T_world_cam);
+  Localization at = localize(frame, prepared, depth, vo, result);
 
   // Keyframe decision (covisibility with the reference keyframe, motion, track count).
   const Pose T_world_kf = map_.T_world_kf.at(reference_.id);
@@ -159,6 +143,29 @@ SlamPipeline::FrameOutput SlamPipeline::track_frame(const RgbdFrame& frame) {
       std::move(prepared), frame.stamp_ns,
       motion_known ? T_world_previous_old.inverse() * result.T_world_cam : Pose::Identity());
   return out;
+}
+
+Localization SlamPipeline::localize(const RgbdFrame& frame, const PreparedFrame& prepared,
+                                    const DepthSampler& depth, const VoEstimate& vo,
+                                    FrameResult& result) {
+  Localization at;
+  at.failure = vo.failure;
+  at.T_world_cam =
+      T_world_previous_ * (vo.ok ? vo.T_previous_current : tracker_.predicted_motion());
+  {
+    ScopedTimer timer(timings_, "frontend.refine");
+    localizer_.refine(map_.features, tracks_, at);
+  }
+  if (at.map_matches > 0) {
+    result.status = vo.ok ? TrackingStatus::kTracking : TrackingStatus::kMapOnly;
+  } else if (vo.ok) {
+    result.status = TrackingStatus::kVoOnly;
+  } else {
+    ScopedTimer timer(timings_, "frontend.recover");
+    recover(frame, prepared, depth, at, result);
+  }
+  at.T_world_cam = orthonormalized(at.T_world_cam);
+  return at;
 }
 
 void SlamPipeline::recover(const RgbdFrame& frame, const PreparedFrame& prepared,

@@ -98,6 +98,10 @@ class SlamPipeline {
   };
   FrameOutput track_frame(const RgbdFrame& frame);
   void apply_newest_snapshot();
+  // The pose against the map from the VO guess (or the prediction), and the
+  // tracking status; recovers when VO and the map both fail.
+  Localization localize(const RgbdFrame& frame, const PreparedFrame& prepared,
+                        const DepthSampler& depth, const VoEstimate& vo, FrameResult& result);
   // After VO and the map both failed.
   void recover(const RgbdFrame& frame, const PreparedFrame& prepared, const DepthSampler& depth,
                Localization& at, FrameResult& result);

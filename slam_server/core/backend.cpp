@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <exception>
+#include <optional>
 #include <sstream>
 #include <utility>
 
@@ -64,6 +65,41 @@ std::shared_ptr<const MapSnapshot> make_snapshot(const PoseGraph& graph, uint64_
   return snapshot;
 }
 
+// The ids a check may refer to: those of the graph, and those an update
+// brings along (a keyframe update's own keyframe and new features).
+struct KnownIds {
+  const std::set<KeyframeId>& keyframes;
+  const std::set<FeatureId>& features;
+  std::optional<KeyframeId> new_keyframe;
+  const std::set<FeatureId>* new_features = nullptr;
+
+  bool keyframe(KeyframeId id) const { return id == new_keyframe || keyframes.count(id) > 0; }
+  bool feature(FeatureId id) const {
+    return features.count(id) > 0 || (new_features && new_features->count(id) > 0);
+  }
+};
+
+// Why a measurement cannot enter the graph (empty: it can).
+std::string measurement_problem(const FeatureMeasurement& m, const KnownIds& known) {
+  if (!known.keyframe(m.keyframe))
+    return "measurement by unknown keyframe " + std::to_string(m.keyframe);
+  if (!known.feature(m.feature))
+    return "measurement of unknown feature " + std::to_string(m.feature);
+  if (!m.p_kf.allFinite() || !m.information.allFinite())
+    return "measurement of feature " + std::to_string(m.feature) + " is not finite";
+  return {};
+}
+
+// Why a pose-to-pose edge (`what`: its kind) cannot enter the graph.
+std::string constraint_problem(const PoseConstraint& c, const KnownIds& known,
+                               const std::string& what) {
+  const std::string name = what + " " + std::to_string(c.from) + "->" + std::to_string(c.to);
+  if (c.from == c.to || !known.keyframe(c.from) || !known.keyframe(c.to))
+    return name + " names an unknown keyframe";
+  if (!finite_pose(c.T_from_to) || !c.information.allFinite()) return name + " is not finite";
+  return {};
+}
+
 }  // namespace
 
 Backend::Backend(BackendConfig config, SnapshotCallback on_snapshot)
@@ -106,45 +142,34 @@ Status Backend::submit(KeyframeUpdate update) {
     if (known_keyframes_.count(kf)) return reject("keyframe " + std::to_string(kf) + " exists");
     if (!finite_pose(update.keyframe.T_world_kf))
       return reject("keyframe " + std::to_string(kf) + " has a non-finite pose");
-    auto keyframe_known = [&](KeyframeId id) REQUIRES(pending_mutex_) {
-      return id == kf || known_keyframes_.count(id) > 0;
-    };
-
     std::set<FeatureId> new_ids;
+    const KnownIds known{known_keyframes_, known_features_, kf, &new_ids};
     for (const GraphFeature& f : update.new_features) {
       if (known_features_.count(f.id) || !new_ids.insert(f.id).second)
         return reject("feature " + std::to_string(f.id) + " exists");
-      if (!keyframe_known(f.anchor))
+      if (!known.keyframe(f.anchor))
         return reject("feature " + std::to_string(f.id) + " has an unknown anchor");
       if (!f.p_anchor.allFinite())
         return reject("feature " + std::to_string(f.id) + " is not finite");
     }
-    for (const FeatureMeasurement& m : update.measurements) {
-      if (!keyframe_known(m.keyframe))
-        return reject("measurement by unknown keyframe " + std::to_string(m.keyframe));
-      if (!known_features_.count(m.feature) && !new_ids.count(m.feature))
-        return reject("measurement of unknown feature " + std::to_string(m.feature));
-      if (!m.p_kf.allFinite() || !m.information.allFinite())
-        return reject("measurement of feature " + std::to_string(m.feature) + " is not finite");
-    }
-    for (const PoseConstraint& c : update.pose_constraints) {
-      if (c.from == c.to || !keyframe_known(c.from) || !keyframe_known(c.to))
-        return reject("pose constraint " + std::to_string(c.from) + "->" + std::to_string(c.to) +
-                      " names an unknown keyframe");
-      if (!finite_pose(c.T_from_to) || !c.information.allFinite())
-        return reject("pose constraint " + std::to_string(c.from) + "->" + std::to_string(c.to) +
-                      " is not finite");
-    }
+    for (const FeatureMeasurement& m : update.measurements)
+      if (std::string why = measurement_problem(m, known); !why.empty()) return reject(why);
+    for (const PoseConstraint& c : update.pose_constraints)
+      if (std::string why = constraint_problem(c, known, "pose constraint"); !why.empty())
+        return reject(why);
 
     known_keyframes_.insert(kf);
     known_features_.insert(new_ids.begin(), new_ids.end());
     pending_.push_back(std::move(update));
   }
+  return accepted();
+}
+
+Status Backend::accepted() {
   {
     MutexLock lock(stats_mutex_);
     ++stats_.submitted;
   }
-
   if (config_.threaded) {
     pending_cv_.notify_one();
     return Status::success();
@@ -160,33 +185,14 @@ Status Backend::submit_loop(LoopConstraint loop) {
   {
     MutexLock lock(pending_mutex_);
     if (stopping_) return reject("the back-end has finished");
-    for (const FeatureMeasurement& m : loop.measurements) {
-      if (!known_keyframes_.count(m.keyframe))
-        return reject("measurement by unknown keyframe " + std::to_string(m.keyframe));
-      if (!known_features_.count(m.feature))
-        return reject("measurement of unknown feature " + std::to_string(m.feature));
-      if (!m.p_kf.allFinite() || !m.information.allFinite())
-        return reject("measurement of feature " + std::to_string(m.feature) + " is not finite");
-    }
-    const PoseConstraint& c = loop.edge;
-    if (c.from == c.to || !known_keyframes_.count(c.from) || !known_keyframes_.count(c.to))
-      return reject("loop edge " + std::to_string(c.from) + "->" + std::to_string(c.to) +
-                    " names an unknown keyframe");
-    if (!finite_pose(c.T_from_to) || !c.information.allFinite())
-      return reject("loop edge " + std::to_string(c.from) + "->" + std::to_string(c.to) +
-                    " is not finite");
+    const KnownIds known{known_keyframes_, known_features_, std::nullopt, nullptr};
+    for (const FeatureMeasurement& m : loop.measurements)
+      if (std::string why = measurement_problem(m, known); !why.empty()) return reject(why);
+    if (std::string why = constraint_problem(loop.edge, known, "loop edge"); !why.empty())
+      return reject(why);
     pending_loops_.push_back(std::move(loop));
   }
-  {
-    MutexLock lock(stats_mutex_);
-    ++stats_.submitted;
-  }
-  if (config_.threaded) {
-    pending_cv_.notify_one();
-    return Status::success();
-  }
-  solve_now();
-  return Status::success();
+  return accepted();
 }
 
 std::shared_ptr<const MapSnapshot> Backend::latest() const {

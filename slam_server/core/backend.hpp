@@ -105,6 +105,8 @@ class Backend {
   void merge_pending() EXCLUDES(pending_mutex_, graph_mutex_);
   // The rejection of an update: counted, logged, returned.
   Status reject(const std::string& what, const std::string& reason);
+  // Counts an accepted update and wakes the worker, or (sequential) solves.
+  Status accepted();
   // Sequential mode: merges and solves on the caller's thread.
   void solve_now() EXCLUDES(lifecycle_mutex_);
   // Copies graph_, solves the copy with config, writes the solved vertices

@@ -10,12 +10,12 @@
 #include <utility>
 
 #include "common/bounded_queue.hpp"
-#include "common/thread_annotations.hpp"
 #include "common/dds/checked_type.hpp"
 #include "common/dds/endpoint_core.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/qos.hpp"
 #include "common/result.hpp"
+#include "common/thread_annotations.hpp"
 
 namespace rgbd::dds {
 

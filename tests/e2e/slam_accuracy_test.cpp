@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 
 #include "clients/eval/trajectory_eval.hpp"
-#include "common/sources/prefetching_source.hpp"
 #include "common/sim/synthetic_source.hpp"
+#include "common/sources/prefetching_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "common/tum_io.hpp"
 #include "slam_server/core/slam_pipeline.hpp"

@@ -197,5 +197,10 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(r->tree_nodes), r->memory_bytes / 1e6,
                 static_cast<unsigned long long>(r->reintegrations));
   }
+  // What this client put on the wire, to compare with the server's count.
+  const rgbd::planner::ClientCounters sent = c.counters();
+  std::fprintf(stderr, "map_query: sent %llu request(s) and %llu readiness probe(s)\n",
+               static_cast<unsigned long long>(sent.requests),
+               static_cast<unsigned long long>(sent.probes));
   return 0;
 }

@@ -172,7 +172,11 @@ if [[ $mode == address && $ci == 1 ]]; then
   log "ctest (CI subset: $(echo $CI_TARGETS))"
   # Script tests (systemd units, security) need the whole build: the labels
   # keep to the unit tests.
-  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -L '^(unit|wire|agent|map)$' -E '_NOT_BUILT$' "${ctest_extra[@]}" || status=$?
+  # The whole-window tests (every fr1 frame through a codec or the TUM
+  # reader) repeat the paths the small ones cover; under ASan they cost a
+  # minute of the CI, and they run unsanitized in the main test step.
+  nice -n 19 ctest --output-on-failure -j 2 --timeout 1800 -L '^(unit|wire|agent|map)$' \
+    -E '_NOT_BUILT$|Fr1FramesAreExact|OnFr1|ReadsTheFr1XyzWindow' "${ctest_extra[@]}" || status=$?
   log "ctest took $(($(date +%s) - start)) s, status $status"
   # Every fuzz target for a few seconds: a smoke test of the targets and of
   # the parsers behind them (longer runs: tests/fuzz/run_fuzzers.sh), as

@@ -112,8 +112,8 @@ struct PlannerClient::Impl {
   }
 
   // Whether the server answers a STATS request within `timeout`. Not a
-  // query of the caller's: no counter moves, and a late answer is dropped
-  // quietly.
+  // query of the caller's: only `probes` counts it, and a late answer is
+  // dropped quietly.
   bool probe(std::chrono::milliseconds timeout) {
     rgbd_msg::MapRequest request = dds::summary_request();
     const uint64_t id = next_id++;
@@ -131,6 +131,10 @@ struct PlannerClient::Impl {
       }
       std::this_thread::sleep_for(std::min<std::chrono::milliseconds>(timeout, 50ms));
       return false;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.probes;
     }
     if (answer.wait_for(timeout) == std::future_status::ready) return true;
     std::lock_guard<std::mutex> lock(mutex);

@@ -30,6 +30,7 @@ struct ClientOptions {
 
 struct ClientCounters {
   uint64_t requests = 0;
+  uint64_t probes = 0;  // readiness probes of wait_for_server() (STATS requests, not in requests)
   uint64_t replies = 0;
   uint64_t timeouts = 0;
   uint64_t errors = 0;         // replies with ok == false, or that do not decode

@@ -283,8 +283,13 @@ map_keyframes="$(echo "$map_line" | sed -n 's/^DDS: \([0-9]*\) keyframes receive
 requests="$(echo "$map_line" | sed -n 's/.* \([0-9]*\) requests,.*/\1/p')"
 check "map_server: exit code, keyframes received (secured)" "0, > 0" \
   "$map_rc, ${map_keyframes:-none}" "$( [[ $map_rc == 0 && "${map_keyframes:-0}" -gt 0 ]]; echo $?)"
-check "map_server: requests received (only the planner's)" 1 "${requests:-none}" \
-  "$(is "${requests:-none}" 1)"
+# The planner's map_query says what it sent: its readiness probes (STATS
+# requests until the server answers) and the query itself.
+planner_sent="$(sed -n 's/^map_query: sent \([0-9]*\) request(s) and \([0-9]*\) readiness probe(s)$/\1 \2/p' \
+  "$work/query_planner.log" | awk '{print $1 + $2}')"
+check "map_server: requests received (only the planner's: its query and probes)" \
+  "${planner_sent:-none}" "${requests:-none}" \
+  "$( [[ "${planner_sent:-0}" -ge 2 && "${requests:-none}" == "$planner_sent" ]]; echo $?)"
 
 # --- 2. Frames must not flow to or from a participant without a valid identity -------
 no_frames_case rogue "rogue-CA agent -> secured slam_server" \

@@ -46,11 +46,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   check_accepted(*state);
 
-  auto tree = rgbd::map::detail::serialize_tree(*state->tree, rgbd::map::MapFormat::kFull);
+  auto tree = rgbd::map::detail::serialize_tree(*state->tree, rgbd::MapFormat::kFull);
   RGBD_FUZZ_CHECK(tree.ok(), tree.ok() ? "" : tree.error());
   std::string base;
   if (state->base) {
-    auto b = rgbd::map::detail::serialize_tree(*state->base, rgbd::map::MapFormat::kFull);
+    auto b = rgbd::map::detail::serialize_tree(*state->base, rgbd::MapFormat::kFull);
     RGBD_FUZZ_CHECK(b.ok(), b.ok() ? "" : b.error());
     base = *b;
   }

@@ -326,7 +326,7 @@ void map_state_seeds() {
   for (int i = 0; i < 40; ++i)
     tree.updateNode(octomap::point3d(0.05f * i, 0.1f * (i % 3), 1.0f), i % 4 != 0);
   const std::string tree_ot =
-      must(rgbd::map::detail::serialize_tree(tree, rgbd::map::MapFormat::kFull), "serialize tree");
+      must(rgbd::map::detail::serialize_tree(tree, rgbd::MapFormat::kFull), "serialize tree");
   rgbd::Pose second = rgbd::Pose::Identity();
   second.translation() = Eigen::Vector3d(0.1, 0.0, 0.2);
   const std::string state = rgbd::map::detail::serialize_resume_state(

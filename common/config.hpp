@@ -104,6 +104,14 @@ ConfigReader read_section(ConfigReader& parent, const std::string& key, Section&
   return reader;
 }
 
+// read_section, then the section's range checks: a `check(reader, section)`
+// found by argument-dependent lookup, as `fields`.
+template <typename Section>
+void load_checked_section(ConfigReader& parent, const std::string& key, Section& section) {
+  ConfigReader reader = read_section(parent, key, section);
+  check(reader, section);
+}
+
 // The writing side of read_section: `key: {fields...}`.
 template <typename Section>
 void emit_section(YAML::Emitter& e, const std::string& key, Section section,

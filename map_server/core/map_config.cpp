@@ -17,21 +17,26 @@ bool in_open(double v, double lo, double hi) {
   return std::isfinite(v) && v > lo && v < hi;
 }
 
+}  // namespace
+
+// The sections' field lists and checks, in this namespace (not an anonymous
+// one) so that common/config.hpp's section reader and emitter find them.
+
 // One field list per section serves reading (ConfigReader) and writing
 // (FieldEmitter), so the two cannot drift apart.
 template <typename V>
-void fields(V& v, MapConfig::Tree& c) {
+static void fields(V& v, MapConfig::Tree& c) {
   v.field("resolution_m", c.resolution_m);
   v.field("discretize", c.discretize);
 }
 
-void check(ConfigReader& r, const MapConfig::Tree& c) {
+static void check(ConfigReader& r, const MapConfig::Tree& c) {
   r.require(std::isfinite(c.resolution_m) && c.resolution_m >= 0.01 && c.resolution_m <= 1.0,
             "resolution_m", "in [0.01, 1]");
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Sensor& c) {
+static void fields(V& v, MapConfig::Sensor& c) {
   v.field("pixel_step", c.pixel_step);
   v.field("min_range_m", c.min_range_m);
   v.field("max_range_m", c.max_range_m);
@@ -40,7 +45,7 @@ void fields(V& v, MapConfig::Sensor& c) {
   v.field("color", c.color);
 }
 
-void check(ConfigReader& r, const MapConfig::Sensor& c) {
+static void check(ConfigReader& r, const MapConfig::Sensor& c) {
   r.require(c.pixel_step >= 1 && c.pixel_step <= 16, "pixel_step", "in [1, 16]");
   r.require(std::isfinite(c.min_range_m) && c.min_range_m >= 0.0, "min_range_m", ">= 0");
   r.require(std::isfinite(c.max_range_m) && c.max_range_m > c.min_range_m && c.max_range_m <= 20.0,
@@ -48,7 +53,7 @@ void check(ConfigReader& r, const MapConfig::Sensor& c) {
 }
 
 template <typename V>
-void fields(V& v, MapConfig::SensorModel& c) {
+static void fields(V& v, MapConfig::SensorModel& c) {
   v.field("prob_hit", c.prob_hit);
   v.field("prob_miss", c.prob_miss);
   v.field("clamping_min", c.clamping_min);
@@ -56,7 +61,7 @@ void fields(V& v, MapConfig::SensorModel& c) {
   v.field("occupancy_threshold", c.occupancy_threshold);
 }
 
-void check(ConfigReader& r, const MapConfig::SensorModel& c) {
+static void check(ConfigReader& r, const MapConfig::SensorModel& c) {
   // OctoMap asserts a hit raises and a miss lowers the log-odds.
   r.require(in_open(c.prob_hit, 0.5, 1.0), "prob_hit", "in (0.5, 1)");
   r.require(in_open(c.prob_miss, 0.0, 0.5), "prob_miss", "in (0, 0.5)");
@@ -67,19 +72,19 @@ void check(ConfigReader& r, const MapConfig::SensorModel& c) {
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Reintegration& c) {
+static void fields(V& v, MapConfig::Reintegration& c) {
   v.field("translation_m", c.translation_m);
   v.field("rotation_deg", c.rotation_deg);
 }
 
-void check(ConfigReader& r, const MapConfig::Reintegration& c) {
+static void check(ConfigReader& r, const MapConfig::Reintegration& c) {
   r.require(std::isfinite(c.translation_m) && c.translation_m >= 0.0, "translation_m", ">= 0");
   r.require(std::isfinite(c.rotation_deg) && c.rotation_deg >= 0.0 && c.rotation_deg <= 180.0,
             "rotation_deg", "in [0, 180]");
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Limits& c) {
+static void fields(V& v, MapConfig::Limits& c) {
   v.field("max_points", c.max_points);
   v.field("max_ray_range_m", c.max_ray_range_m);
   v.field("max_region_extent_m", c.max_region_extent_m);
@@ -87,7 +92,7 @@ void fields(V& v, MapConfig::Limits& c) {
   v.field("max_grid_cells", c.max_grid_cells);
 }
 
-void check(ConfigReader& r, const MapConfig::Limits& c) {
+static void check(ConfigReader& r, const MapConfig::Limits& c) {
   r.require(c.max_points >= 1 && c.max_points <= 10'000'000, "max_points", "in [1, 1e7]");
   r.require(
       std::isfinite(c.max_ray_range_m) && c.max_ray_range_m > 0.0 && c.max_ray_range_m <= 300.0,
@@ -101,23 +106,23 @@ void check(ConfigReader& r, const MapConfig::Limits& c) {
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Worker& c) {
+static void fields(V& v, MapConfig::Worker& c) {
   v.field("queue_capacity", c.queue_capacity);
 }
 
-void check(ConfigReader& r, const MapConfig::Worker& c) {
+static void check(ConfigReader& r, const MapConfig::Worker& c) {
   r.require(c.queue_capacity >= 1 && c.queue_capacity <= 100'000, "queue_capacity",
             "in [1, 100000]");
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Autosave& c) {
+static void fields(V& v, MapConfig::Autosave& c) {
   v.field("path", c.path);
   v.field("period_s", c.period_s);
   v.field("resume_wait_s", c.resume_wait_s);
 }
 
-void check(ConfigReader& r, const MapConfig::Autosave& c) {
+static void check(ConfigReader& r, const MapConfig::Autosave& c) {
   r.require(std::isfinite(c.period_s) && c.period_s >= 0.0, "period_s", ">= 0");
   r.require(std::isfinite(c.resume_wait_s) && c.resume_wait_s >= 0.0 && c.resume_wait_s <= 3600.0,
             "resume_wait_s", "0 .. 3600");
@@ -127,12 +132,12 @@ void check(ConfigReader& r, const MapConfig::Autosave& c) {
 }
 
 template <typename V>
-void fields(V& v, MapConfig::Updates& c) {
+static void fields(V& v, MapConfig::Updates& c) {
   v.field("period_s", c.period_s);
   v.field("snapshot_every", c.snapshot_every);
 }
 
-void check(ConfigReader& r, const MapConfig::Updates& c) {
+static void check(ConfigReader& r, const MapConfig::Updates& c) {
   r.require(std::isfinite(c.period_s) && c.period_s >= 0.0 && c.period_s <= 3600.0, "period_s",
             "in [0, 3600]");
   // The writer's history holds 2 * snapshot_every samples, snapshots among
@@ -140,36 +145,18 @@ void check(ConfigReader& r, const MapConfig::Updates& c) {
   r.require(c.snapshot_every >= 1 && c.snapshot_every <= 1024, "snapshot_every", "in [1, 1024]");
 }
 
-template <typename Section>
-void load_section(ConfigReader& parent, const std::string& key, Section& s) {
-  ConfigReader r = parent.section(key);
-  fields(r, s);
-  check(r, s);
-  r.reject_unknown_keys();
-}
-
-template <typename Section>
-void emit_section(YAML::Emitter& e, const std::string& key, Section s) {
-  e << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  YamlFieldEmitter emitter(e);
-  fields(emitter, s);
-  e << YAML::EndMap;
-}
-
-}  // namespace
-
 Result<MapConfig> MapConfig::from_yaml(const YAML::Node& root) {
   std::vector<std::string> errors;
   MapConfig c;
   ConfigReader r(root, "", &errors);
-  load_section(r, "tree", c.tree);
-  load_section(r, "sensor", c.sensor);
-  load_section(r, "sensor_model", c.sensor_model);
-  load_section(r, "reintegration", c.reintegration);
-  load_section(r, "limits", c.limits);
-  load_section(r, "worker", c.worker);
-  load_section(r, "autosave", c.autosave);
-  load_section(r, "updates", c.updates);
+  load_checked_section(r, "tree", c.tree);
+  load_checked_section(r, "sensor", c.sensor);
+  load_checked_section(r, "sensor_model", c.sensor_model);
+  load_checked_section(r, "reintegration", c.reintegration);
+  load_checked_section(r, "limits", c.limits);
+  load_checked_section(r, "worker", c.worker);
+  load_checked_section(r, "autosave", c.autosave);
+  load_checked_section(r, "updates", c.updates);
   r.reject_unknown_keys();
   if (Status s = config_status(errors); !s) return Result<MapConfig>::failure(s.error());
   return c;

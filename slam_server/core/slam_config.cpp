@@ -214,28 +214,21 @@ static void check(ConfigReader& r, const BlurGatingConfig& c) {
   r.require(c.max_deferred_frames >= 0, "max_deferred_frames", ">= 0");
 }
 
-// Reads one section and checks its ranges.
-template <typename Config>
-static void load_section(ConfigReader& parent, const std::string& key, Config& c) {
-  ConfigReader reader = read_section(parent, key, c);
-  check(reader, c);
-}
-
 Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   std::vector<std::string> errors;
   SlamConfig config;
   ConfigReader r(root, "", &errors);
   r.field("seed", config.frontend.seed);
-  load_section(r, "tracker", config.frontend.tracker);
-  load_section(r, "depth", config.frontend.depth);
-  load_section(r, "ransac", config.frontend.ransac);
-  load_section(r, "refinement", config.frontend.refinement);
-  load_section(r, "matching", config.frontend.matching);
-  load_section(r, "keyframes", config.frontend.keyframes);
-  load_section(r, "keyframe_builder", config.frontend.keyframe_builder);
-  load_section(r, "relocalization", config.frontend.relocalization);
-  load_section(r, "blur_gating", config.frontend.blur_gating);
-  load_section(r, "loop_closure", config.frontend.loop_closure);
+  load_checked_section(r, "tracker", config.frontend.tracker);
+  load_checked_section(r, "depth", config.frontend.depth);
+  load_checked_section(r, "ransac", config.frontend.ransac);
+  load_checked_section(r, "refinement", config.frontend.refinement);
+  load_checked_section(r, "matching", config.frontend.matching);
+  load_checked_section(r, "keyframes", config.frontend.keyframes);
+  load_checked_section(r, "keyframe_builder", config.frontend.keyframe_builder);
+  load_checked_section(r, "relocalization", config.frontend.relocalization);
+  load_checked_section(r, "blur_gating", config.frontend.blur_gating);
+  load_checked_section(r, "loop_closure", config.frontend.loop_closure);
   ConfigReader backend = r.section("backend");
   config.backend.load(backend);
   r.reject_unknown_keys();

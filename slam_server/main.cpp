@@ -111,7 +111,7 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
   const auto l = pipeline.loop_stats();
   std::fprintf(
       stderr,
-      "loop closer (own thread): %llu keyframes, %llu queries, %llu candidates verified, "
+      "loop closer: %llu keyframes, %llu queries, %llu candidates verified, "
       "%llu loops closed (%llu refused), %llu queries waited for a loop's solve, "
       "queue max %llu\n%s",
       static_cast<unsigned long long>(l.keyframes), static_cast<unsigned long long>(l.queries),

@@ -16,13 +16,6 @@ LoopDetector::LoopDetector(LoopClosureConfig config, CameraIntrinsics camera,
       timings_(timings),
       rng_(seed) {}
 
-void LoopDetector::apply(const MapSnapshot& snapshot) {
-  if (snapshot.version <= applied_version_) return;
-  features_.apply_snapshot(snapshot);
-  for (const auto& [id, T] : snapshot.T_world_kf) T_world_kf_[id] = T;
-  applied_version_ = snapshot.version;
-}
-
 void LoopDetector::train_vocabulary() {
   ScopedTimer timer(timings_, "loop.train");
   std::vector<cv::Mat> images;
@@ -39,10 +32,10 @@ void LoopDetector::train_vocabulary() {
 std::optional<LoopDetection> LoopDetector::add(LoopKeyframe& keyframe, const MapSnapshot* snapshot,
                                                bool query) {
   const KeyframeId id = keyframe.id;
-  T_world_kf_[id] = keyframe.T_world_kf;
-  keyframe_features_[id] = keyframe.features;
-  for (MapFeature& f : keyframe.new_features) features_.insert(std::move(f));
-  if (snapshot) apply(*snapshot);
+  map_.T_world_kf[id] = keyframe.T_world_kf;
+  map_.keyframe_features[id] = keyframe.features;
+  for (MapFeature& f : keyframe.new_features) map_.features.insert(std::move(f));
+  if (snapshot) map_.apply(*snapshot);
   ++counts_.keyframes;
   if (vocabulary_.empty()) {
     // Online vocabulary: the first keyframes' descriptors, then their bags.
@@ -71,13 +64,13 @@ std::optional<LoopDetection> LoopDetector::find_loop(const LoopKeyframe& keyfram
                                         config_.min_score, static_cast<size_t>(config_.candidates));
   ++counts_.queries;
   for (const PlaceDatabase::Candidate& candidate : candidates) {
-    const auto features = keyframe_features_.find(candidate.keyframe);
-    if (features == keyframe_features_.end() || features->second.empty()) continue;
+    const auto features = map_.keyframe_features.find(candidate.keyframe);
+    if (features == map_.keyframe_features.end() || features->second.empty()) continue;
     int seen = 0;
     for (FeatureId f : features->second) seen += keyframe.tracked.count(f) ? 1 : 0;
     if (seen > config_.max_covisibility * features->second.size()) continue;
     ++counts_.verifications;
-    auto loop = descriptor_pose(features_, keyframe.keypoints, &features->second,
+    auto loop = descriptor_pose(map_.features, keyframe.keypoints, &features->second,
                                 config_.verification, ransac_, rng_);
     if (!loop) {
       log_->debug("keyframe {}: loop candidate {} (score {:.3f}) refused: {}", id,
@@ -104,7 +97,7 @@ std::optional<LoopDetection> LoopDetector::find_loop(const LoopKeyframe& keyfram
     PoseConstraint& edge = constraint.edge;
     edge.from = candidate.keyframe;
     edge.to = id;
-    edge.T_from_to = T_world_kf_.at(candidate.keyframe).inverse() * loop->T_world_cam;
+    edge.T_from_to = map_.T_world_kf.at(candidate.keyframe).inverse() * loop->T_world_cam;
     auto info = vo_edge_information(static_cast<int>(loop->inliers.size()), loop->inlier_rmse_m);
     if (info) edge.information = *info;
     LoopRecord& record = detection.record;

@@ -19,6 +19,7 @@
 #include "slam_server/core/graph_types.hpp"
 #include "slam_server/core/place_recognition.hpp"
 #include "slam_server/core/rigid_estimation.hpp"
+#include "slam_server/core/tracking_map.hpp"
 
 namespace rgbd::slam {
 
@@ -100,7 +101,6 @@ class LoopDetector {
   const LoopDetectorCounts& counts() const { return counts_; }
 
  private:
-  void apply(const MapSnapshot& snapshot);
   void train_vocabulary();
   // The first candidate that passes verification.
   std::optional<LoopDetection> find_loop(const LoopKeyframe& keyframe, const BowVector& bow);
@@ -114,13 +114,10 @@ class LoopDetector {
   StageTimings& timings_;
 
   std::mt19937 rng_;
-  FeatureMap features_;
-  std::map<KeyframeId, Pose> T_world_kf_;
-  std::unordered_map<KeyframeId, std::vector<FeatureId>> keyframe_features_;
+  TrackingMap map_;  // this thread's copy: the features, poses and features per keyframe
   BinaryVocabulary vocabulary_;
   PlaceDatabase places_;
   std::vector<std::pair<KeyframeId, cv::Mat>> untrained_;  // descriptors until the vocabulary
-  uint64_t applied_version_ = 0;
   LoopDetectorCounts counts_;
 };
 

@@ -46,6 +46,24 @@ matching:                      # guided matching of map features on keyframes
   octave_tolerance: 1
   max_depth_m: 5.0
 
+dense:                         # per-frame pose refined against the reference keyframe's pixels
+  # Photometric + geometric Gauss-Newton on an image pyramid, robust scales
+  # estimated from the residuals; started from the feature pose. Off: on the
+  # fr1_xyz development frames 0-499 it did not pay (ATE / rot. RPE per frame,
+  # off 12.1 mm / 0.428 deg; on 11.3 / 0.467; photometric only 11.5 / 0.412,
+  # but 11.1 mm against 9.9 on frames 0-199; tests/benchmarks/accuracy_protocol.py).
+  enabled: false
+  finest_level: 1              # 0: full resolution, 1: half
+  levels: 3
+  max_iterations: 10           # Gauss-Newton steps per level
+  min_gradient: 8              # grey levels per pixel of a reference pixel
+  max_points: 4000             # reference pixels per level
+  geometric: true              # the depth residual beside the photometric one
+  max_depth_m: 4.0
+  min_valid_share: 0.3         # of the reference pixels, visible with valid data
+  max_correction_m: 0.03       # a larger move from the feature pose is refused
+  max_correction_deg: 2.0
+
 keyframes:
   min_covisibility: 0.7        # share of the last keyframe's features still tracked
   max_translation_m: 0.1

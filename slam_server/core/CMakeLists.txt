@@ -11,6 +11,7 @@ set(RGBD_SLAM_BACKEND_SOURCES
 # The stages before the back-end (DESIGN.md): tracker, map localizer,
 # keyframe policy and builder, loop closer; and the pipeline that runs them.
 set(RGBD_SLAM_FRONTEND_SOURCES
+  dense_alignment.cpp
   depth_sampler.cpp
   descriptor_pose.cpp
   feature_map.cpp

@@ -214,6 +214,34 @@ static void check(ConfigReader& r, const BlurGatingConfig& c) {
   r.require(c.max_deferred_frames >= 0, "max_deferred_frames", ">= 0");
 }
 
+template <typename Visitor>
+static void fields(Visitor& v, DenseAlignmentConfig& c) {
+  v.field("enabled", c.enabled);
+  v.field("finest_level", c.finest_level);
+  v.field("levels", c.levels);
+  v.field("max_iterations", c.max_iterations);
+  v.field("min_gradient", c.min_gradient);
+  v.field("max_points", c.max_points);
+  v.field("geometric", c.geometric);
+  v.field("max_depth_m", c.max_depth_m);
+  v.field("min_valid_share", c.min_valid_share);
+  v.field("max_correction_m", c.max_correction_m);
+  v.field("max_correction_deg", c.max_correction_deg);
+}
+
+static void check(ConfigReader& r, const DenseAlignmentConfig& c) {
+  r.require(c.finest_level >= 0 && c.finest_level <= 3, "finest_level", "in [0, 3]");
+  r.require(c.levels >= 1 && c.finest_level + c.levels <= 6, "levels",
+            ">= 1, finest_level + levels <= 6");
+  r.require(c.max_iterations >= 1, "max_iterations", ">= 1");
+  r.require(c.min_gradient >= 0.0, "min_gradient", ">= 0");
+  r.require(c.max_points >= 100, "max_points", ">= 100");
+  r.require(c.max_depth_m > 0.1, "max_depth_m", "> 0.1");
+  r.require(c.min_valid_share >= 0.0 && c.min_valid_share <= 1.0, "min_valid_share", "in [0, 1]");
+  r.require(c.max_correction_m > 0.0, "max_correction_m", "> 0");
+  r.require(c.max_correction_deg > 0.0, "max_correction_deg", "> 0");
+}
+
 Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   std::vector<std::string> errors;
   SlamConfig config;
@@ -224,6 +252,7 @@ Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {
   load_checked_section(r, "ransac", config.frontend.ransac);
   load_checked_section(r, "refinement", config.frontend.refinement);
   load_checked_section(r, "matching", config.frontend.matching);
+  load_checked_section(r, "dense", config.frontend.dense);
   load_checked_section(r, "keyframes", config.frontend.keyframes);
   load_checked_section(r, "keyframe_builder", config.frontend.keyframe_builder);
   load_checked_section(r, "relocalization", config.frontend.relocalization);
@@ -252,6 +281,7 @@ std::string SlamConfig::to_yaml() const {
   emit_section(e, "ransac", frontend.ransac, YAML::Flow);
   emit_section(e, "refinement", frontend.refinement, YAML::Flow);
   emit_section(e, "matching", frontend.matching, YAML::Flow);
+  emit_section(e, "dense", frontend.dense, YAML::Flow);
   emit_section(e, "keyframes", frontend.keyframes, YAML::Flow);
   emit_section(e, "keyframe_builder", frontend.keyframe_builder, YAML::Flow);
   emit_section(e, "relocalization", frontend.relocalization, YAML::Flow);

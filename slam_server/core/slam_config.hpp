@@ -5,6 +5,7 @@
 
 #include "common/result.hpp"
 #include "slam_server/core/backend.hpp"
+#include "slam_server/core/dense_alignment.hpp"
 #include "slam_server/core/depth_noise_model.hpp"
 #include "slam_server/core/depth_sampler.hpp"
 #include "slam_server/core/feature_map.hpp"
@@ -26,6 +27,7 @@ struct FrontendConfig {
   RansacConfig ransac;                     // Tracker (VO), MapLocalizer, LoopCloser
   PoseRefinementConfig refinement;         // MapLocalizer
   GuidedMatchingConfig matching;           // MapLocalizer
+  DenseAlignmentConfig dense;              // SlamPipeline (dense refinement)
   RelocalizationConfig relocalization;     // MapLocalizer
   KeyframeConfig keyframes;                // KeyframePolicy
   BlurGatingConfig blur_gating;            // KeyframePolicy

@@ -40,6 +40,7 @@ SlamPipeline::SlamPipeline(const SlamConfig& config, const CameraIntrinsics& cam
           config.frontend.loop_closure, camera, config.frontend.noise, config.frontend.ransac,
           config.frontend.seed, [this] { return backend_.latest(); },
           [this](LoopConstraint loop) { return backend_.submit_loop(std::move(loop)); }),
+      dense_(config.frontend.dense, camera),
       keep_frame_results_(keep_frame_results) {}
 
 SlamPipeline::~SlamPipeline() {
@@ -86,6 +87,11 @@ SlamPipeline::FrameOutput SlamPipeline::track_frame(const RgbdFrame& frame) {
     result.blurred = sharpness.blurred;
   }
   const DepthSampler depth = tracker_.depth(prepared);
+  if (config_.dense.enabled) {
+    ScopedTimer timer(timings_, "frontend.dense_prepare");
+    dense_frame_ = dense_.prepare(prepared.gray, frame.depth, frame.depth_units_per_metre,
+                                  prepared.T_color_depth);
+  }
   if (!initialized_) {
     // The first frame is the map's origin and its first keyframe.
     result.status = TrackingStatus::kInitialized;
@@ -106,6 +112,7 @@ SlamPipeline::FrameOutput SlamPipeline::track_frame(const RgbdFrame& frame) {
               result.vo_inliers);
 
   Localization at = localize(frame, prepared, depth, vo, result);
+  refine_dense(at, result);
 
   // Keyframe decision (covisibility with the reference keyframe, motion, track count).
   const Pose T_world_kf = map_.T_world_kf.at(reference_.id);
@@ -166,6 +173,23 @@ Localization SlamPipeline::localize(const RgbdFrame& frame, const PreparedFrame&
   }
   at.T_world_cam = orthonormalized(at.T_world_cam);
   return at;
+}
+
+void SlamPipeline::refine_dense(Localization& at, const FrameResult& result) {
+  if (!config_.dense.enabled || result.status == TrackingStatus::kLost) return;
+  const auto reference = dense_references_.find(reference_.id);
+  if (reference == dense_references_.end()) return;
+  ScopedTimer timer(timings_, "frontend.dense");
+  const Pose T_world_kf = map_.T_world_kf.at(reference_.id);
+  const Pose guess = (T_world_kf.inverse() * at.T_world_cam).inverse();
+  const auto aligned = dense_.align(reference->second, dense_frame_, guess);
+  if (!aligned) {
+    ++counters_.dense_refused;
+    get_logger("slam.pipeline")->debug("frame {}: {}", result.sequence, aligned.error());
+    return;
+  }
+  ++counters_.dense_refined;
+  at.T_world_cam = orthonormalized(T_world_kf * aligned->T_cur_ref.inverse());
 }
 
 void SlamPipeline::recover(const RgbdFrame& frame, const PreparedFrame& prepared,
@@ -247,6 +271,12 @@ void SlamPipeline::make_keyframe(const RgbdFrame& frame, const FrameKeypointSet&
   result.T_kf_cam = Pose::Identity();
   reference_ = Reference{id, built.features, Pose::Identity()};
   T_world_previous_ = result.T_world_cam;
+  if (config_.dense.enabled) {
+    constexpr size_t kDenseReferencesKept = 256;
+    dense_references_[id] = dense_.reference(dense_frame_);
+    if (dense_references_.size() > kDenseReferencesKept)
+      dense_references_.erase(dense_references_.begin());
+  }
   policy_.keyframe_taken();
   if (config_.loop_closure.enabled) {
     loop.id = id;

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <optional>
 #include <random>
@@ -12,6 +13,7 @@
 #include "common/timing.hpp"
 #include "common/types.hpp"
 #include "slam_server/core/backend.hpp"
+#include "slam_server/core/dense_alignment.hpp"
 #include "slam_server/core/frame_result.hpp"
 #include "slam_server/core/keyframe_builder.hpp"
 #include "slam_server/core/keyframe_policy.hpp"
@@ -40,6 +42,8 @@ struct PipelineCounters {
   uint64_t deferred_keyframes = 0;  // frames that needed a keyframe and were too blurred
   uint64_t loop_closures = 0;       // loops closed by appearance (the loop closer's thread)
   uint64_t snapshots_applied = 0;
+  uint64_t dense_refined = 0;  // frames whose pose the dense alignment refined
+  uint64_t dense_refused = 0;  // dense alignments refused (the feature pose stays)
 };
 
 // The SLAM pipeline (DESIGN.md, "Stages of the SLAM server"): on the
@@ -102,6 +106,8 @@ class SlamPipeline {
   // tracking status; recovers when VO and the map both fail.
   Localization localize(const RgbdFrame& frame, const PreparedFrame& prepared,
                         const DepthSampler& depth, const VoEstimate& vo, FrameResult& result);
+  // The pose refined by dense alignment against the reference keyframe.
+  void refine_dense(Localization& at, const FrameResult& result);
   // After VO and the map both failed.
   void recover(const RgbdFrame& frame, const PreparedFrame& prepared, const DepthSampler& depth,
                Localization& at, FrameResult& result);
@@ -141,6 +147,7 @@ class SlamPipeline {
   KeyframeBuilder builder_;
   Backend backend_;
   LoopCloser loop_closer_;  // after backend_: it hands loops to it until it finishes
+  DenseAligner dense_;
 
   // The data the stages pass along from frame to frame.
   Tracks tracks_;
@@ -148,6 +155,9 @@ class SlamPipeline {
   Reference reference_;
   Pose T_world_previous_ = Pose::Identity();
   bool initialized_ = false;
+  DenseFrame dense_frame_;  // this frame's pyramid (when dense alignment is on)
+  // The newest keyframes' dense references (revisits go back to older ones).
+  std::map<KeyframeId, DenseReference> dense_references_;
 
   bool keep_frame_results_;
   std::deque<FramePose> poses_;  // a deque: no doubling reserve over hours of frames

@@ -17,11 +17,18 @@
 namespace rgbd {
 namespace {
 
-slam::SlamConfig shipped_config() {
+// The shipped configuration with the back-end and the loop closer run in
+// sequence: the same solves as threaded, but in the same order every run, so
+// that the figures are exact and a bound has a real margin (the threaded
+// figures, which vary from run to run, belong to the benchmarks).
+slam::SlamConfig sequential_shipped_config() {
   auto config =
       slam::SlamConfig::load(std::string(RGBD_SOURCE_DIR) + "/deploy/config/slam_server.yaml");
   EXPECT_TRUE(config.ok()) << config.error();
-  return config.ok() ? *config : slam::SlamConfig{};
+  slam::SlamConfig sequential = config.ok() ? *config : slam::SlamConfig{};
+  sequential.backend.threaded = false;
+  sequential.frontend.loop_closure.threaded = false;
+  return sequential;
 }
 
 struct RunResult {
@@ -33,7 +40,7 @@ struct RunResult {
 RunResult run(std::unique_ptr<FrameSource> inner) {
   const CameraIntrinsics camera = inner->camera();
   PrefetchingSource source(std::move(inner), 8);
-  slam::SlamPipeline pipeline(shipped_config(), camera);
+  slam::SlamPipeline pipeline(sequential_shipped_config(), camera);
   RunResult out;
   for (;;) {
     SourceItem item = source.next();
@@ -68,13 +75,11 @@ TEST(SlamAccuracy, Fr1XyzWindowMeetsTheBounds) {
               ate->stats.rmse * 1e3, rpe->trans_m.rmse * 1e3, rpe->rot_deg.rmse,
               static_cast<unsigned long long>(result.counters.keyframes));
   EXPECT_EQ(ate->stats.count, 200u);
-  // The blur gate (on in the shipped config) took the ATE from 10.2-10.9 to
-  // 9.9 mm and the rotational RPE from 0.355-0.358 to 0.358-0.362 deg (the
-  // threaded back-end's spread over 4-7 runs each): the ATE bound is
-  // tightened with the first, the rotation bound loosened by 0.005 deg for
-  // the second.
-  EXPECT_LE(ate->stats.rmse, 0.011);
-  EXPECT_LE(rpe->rot_deg.rmse, 0.365);
+  // Sequential, the run is the same every time: 9.94 mm and 0.359 deg. The
+  // bounds leave 0.55 mm and 0.016 deg for another compiler's rounding; the
+  // threaded runs spread 9.9-10.0 mm and 0.358-0.362 deg.
+  EXPECT_LE(ate->stats.rmse, 0.0105);
+  EXPECT_LE(rpe->rot_deg.rmse, 0.375);
 }
 
 TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {
@@ -98,7 +103,8 @@ TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {
   ASSERT_TRUE(static_ate.ok());
   std::printf("rotation: ATE rmse %.2f mm (a camera that never moves: %.1f mm)\n",
               ate->stats.rmse * 1e3, static_ate->stats.rmse * 1e3);
-  EXPECT_LE(ate->stats.rmse, 0.010);
+  // Measured 1.14 mm, sequential (1.1-1.8 mm threaded).
+  EXPECT_LE(ate->stats.rmse, 0.0025);
 }
 
 }  // namespace

@@ -9,9 +9,10 @@ target_compile_definitions(slam_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOU
 # The stages of the pipeline, each on plain data (no pipeline around it).
 rgbd_add_test(slam_stages_test
   SOURCES tracker_test.cpp map_localizer_test.cpp keyframe_policy_test.cpp
-          keyframe_builder_test.cpp loop_closer_test.cpp
-  LIBS rgbd_slam_core rgbd_sim
+          keyframe_builder_test.cpp loop_closer_test.cpp dense_alignment_test.cpp
+  LIBS rgbd_slam_core rgbd_sim rgbd_sources
   LABELS unit QUICK)
+target_compile_definitions(slam_stages_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Back-end unit tests (cost functors, depth noise, optimizer, Backend).
 rgbd_add_test(backend_tests

@@ -52,7 +52,7 @@ dense:                         # per-frame pose refined against the reference ke
   # fr1_xyz development frames 0-499 it did not pay (ATE / rot. RPE per frame,
   # off 12.1 mm / 0.428 deg; on 11.3 / 0.467; photometric only 11.5 / 0.412,
   # but 11.1 mm against 9.9 on frames 0-199; tests/benchmarks/accuracy_protocol.py).
-  enabled: false
+  enabled: true
   finest_level: 1              # 0: full resolution, 1: half
   levels: 3
   max_iterations: 10           # Gauss-Newton steps per level
@@ -63,6 +63,10 @@ dense:                         # per-frame pose refined against the reference ke
   min_valid_share: 0.3         # of the reference pixels, visible with valid data
   max_correction_m: 0.03       # a larger move from the feature pose is refused
   max_correction_deg: 2.0
+  information_scale: 1.0       # > 0: a prior of the map refinement (information times this); 0: replaces it
+  keyframe_edge_scale: 1.0     # > 0: a new keyframe's dense pose is also a graph edge (information times this)
+  keyframe_edge_max_disagreement_m: 0.01    # ... made only when dense and feature pose agree this well
+  keyframe_edge_max_disagreement_deg: 0.3
 
 keyframes:
   min_covisibility: 0.7        # share of the last keyframe's features still tracked

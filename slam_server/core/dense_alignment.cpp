@@ -18,19 +18,23 @@ constexpr double kMinDepthM = 0.1;
 constexpr double kHuber = 1.345;              // of a residual over its robust scale
 constexpr double kMinPhotometricSigma = 0.5;  // grey levels: floors a perfect match
 constexpr double kMinDepthSigma = 1e-4;       // m at 1 m
-constexpr double kConvergedStep = 1e-6;
-constexpr float kMaxDepthSlope = 0.05f;  // depth change per pixel over depth
+constexpr double kConvergedStep = 2e-5;       // m and rad: 0.02 mm, 0.001 deg
+constexpr float kMaxDepthSlope = 0.05f;       // depth change per pixel over depth
 
 using Vector6f = Eigen::Matrix<float, 6, 1>;
 
-// Bilinear sample; the caller keeps (u, v) inside [0, cols - 1) x [0, rows - 1).
-float sample(const cv::Mat& m, float u, float v) {
+// Bilinear sample of a 3-channel image; the caller keeps (u, v) inside
+// [0, cols - 1) x [0, rows - 1).
+Eigen::Vector3f sample3(const cv::Mat& m, float u, float v) {
   const int x = static_cast<int>(u);
   const int y = static_cast<int>(v);
   const float a = u - x, b = v - y;
-  const float* r0 = m.ptr<float>(y) + x;
-  const float* r1 = m.ptr<float>(y + 1) + x;
-  return (1 - b) * ((1 - a) * r0[0] + a * r0[1]) + b * ((1 - a) * r1[0] + a * r1[1]);
+  const float* r0 = m.ptr<float>(y) + 3 * x;
+  const float* r1 = m.ptr<float>(y + 1) + 3 * x;
+  const float w00 = (1 - a) * (1 - b), w01 = a * (1 - b), w10 = (1 - a) * b, w11 = a * b;
+  return {w00 * r0[0] + w01 * r0[3] + w10 * r1[0] + w11 * r1[3],
+          w00 * r0[1] + w01 * r0[4] + w10 * r1[1] + w11 * r1[4],
+          w00 * r0[2] + w01 * r0[5] + w10 * r1[2] + w11 * r1[5]};
 }
 
 // Central differences; NaN where a neighbour is NaN (unknown depth).
@@ -174,6 +178,9 @@ DenseFrame DenseAligner::prepare(const cv::Mat& gray, const cv::Mat& depth_raw,
     }
     gradients(level.gray, level.gray_dx, level.gray_dy);
     gradients(level.depth, level.depth_dx, level.depth_dy);
+    cv::merge(std::vector<cv::Mat>{level.gray, level.gray_dx, level.gray_dy}, level.gray_samples);
+    cv::merge(std::vector<cv::Mat>{level.depth, level.depth_dx, level.depth_dy},
+              level.depth_samples);
     frame.levels.push_back(level);
   }
   return frame;
@@ -237,16 +244,17 @@ void DenseAligner::accumulate(const std::vector<DenseReference::Point>& points, 
                               -(du * fx * Y.x() + dv * fy * Y.y()) * inv_z * inv_z);
       return tangent_row(Y, g);
     };
-    step.photometric_r.push_back(sample(l.gray, u, v) - point.intensity);
-    step.photometric_j.push_back(chain(sample(l.gray_dx, u, v), sample(l.gray_dy, u, v)));
+    const Eigen::Vector3f intensity = sample3(l.gray_samples, u, v);
+    step.photometric_r.push_back(intensity[0] - point.intensity);
+    step.photometric_j.push_back(chain(intensity[1], intensity[2]));
     if (!config_.geometric) continue;
     // The current depth was taken at the depth time: compare there.
     const Eigen::Vector3f Yd = Rd * Y + td;
     if (Yd.z() < kMinDepthM || Yd.z() > config_.max_depth_m) continue;
     const float ud = fx * Yd.x() / Yd.z() + cx, vd = fy * Yd.y() / Yd.z() + cy;
     if (!(ud >= 1.f && vd >= 1.f && ud < max_u && vd < max_v)) continue;
-    const float z = sample(l.depth, ud, vd);
-    const float zx = sample(l.depth_dx, ud, vd), zy = sample(l.depth_dy, ud, vd);
+    const Eigen::Vector3f depth = sample3(l.depth_samples, ud, vd);
+    const float z = depth[0], zx = depth[1], zy = depth[2];
     // Across a depth edge the interpolated depth and its slope are neither
     // surface: no geometric residual there.
     if (!std::isfinite(z + zx + zy) || std::abs(zx) + std::abs(zy) > kMaxDepthSlope * z) continue;

@@ -18,7 +18,7 @@ namespace rgbd::slam {
 // weights whose scales are estimated from the residuals of each iteration
 // (no noise constant tuned on a sequence). Started from the feature pose.
 struct DenseAlignmentConfig {
-  bool enabled = false;
+  bool enabled = true;
   int finest_level = 1;            // 0: full resolution, 1: half, ...
   int levels = 3;                  // aligned coarse to fine, down to finest_level
   int max_iterations = 10;         // Gauss-Newton steps per level
@@ -29,6 +29,16 @@ struct DenseAlignmentConfig {
   double min_valid_share = 0.3;    // of the reference pixels visible with valid data
   double max_correction_m = 0.03;  // a larger move away from the feature pose is refused
   double max_correction_deg = 2.0;
+  // > 0: the dense pose is a prior of the map refinement with its
+  // Gauss-Newton information times this (pixel residuals are correlated, so
+  // the raw information is overconfident); 0: the dense pose replaces it.
+  double information_scale = 1.0;
+  // > 0: a new keyframe's dense pose against the previous one is also a
+  // pose edge of the graph, its information times this; 0: no edge.
+  double keyframe_edge_scale = 1.0;
+  // The edge is made only when the dense and the feature pose agree this well.
+  double keyframe_edge_max_disagreement_m = 0.01;
+  double keyframe_edge_max_disagreement_deg = 0.3;
 };
 
 // One level of a frame's pyramid, undistorted: grey (float), depth (metres,
@@ -36,6 +46,8 @@ struct DenseAlignmentConfig {
 struct DenseLevel {
   cv::Mat gray, gray_dx, gray_dy;
   cv::Mat depth, depth_dx, depth_dy;
+  // (value, d/dx, d/dy) interleaved: one bilinear fetch gives all three.
+  cv::Mat gray_samples, depth_samples;
   double fx = 0, fy = 0, cx = 0, cy = 0;
 };
 

@@ -11,7 +11,8 @@ MapLocalizer::MapLocalizer(Config config, CameraIntrinsics camera, StageTimings&
       timings_(timings),
       log_(get_logger("slam.localizer")) {}
 
-void MapLocalizer::refine(const FeatureMap& map, Tracks& tracks, Localization& at) const {
+void MapLocalizer::refine(const FeatureMap& map, Tracks& tracks, Localization& at,
+                          const PosePrior* prior) const {
   Points3 p_world, p_cam;
   Information3 information;
   std::vector<int> index;
@@ -25,7 +26,8 @@ void MapLocalizer::refine(const FeatureMap& map, Tracks& tracks, Localization& a
     information.push_back(t.information);
     index.push_back(static_cast<int>(i));
   }
-  auto refined = refine_pose(at.T_world_cam, p_world, p_cam, information, config_.refinement);
+  auto refined =
+      refine_pose(at.T_world_cam, p_world, p_cam, information, config_.refinement, prior);
   if (!refined) {
     if (at.failure.empty()) at.failure = "map: " + refined.error();
     at.map_matches = 0;

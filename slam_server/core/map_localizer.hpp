@@ -52,7 +52,9 @@ class MapLocalizer {
 
   // Refines the pose in `at` on the tracked map features; tracks that
   // disagree with the map are dropped. No map matches on failure.
-  void refine(const FeatureMap& map, Tracks& tracks, Localization& at) const;
+  // prior: a pose measurement beside the map's (the dense alignment's).
+  void refine(const FeatureMap& map, Tracks& tracks, Localization& at,
+              const PosePrior* prior = nullptr) const;
   // Guided matching of untracked map features among the free keypoints;
   // matches become tracks (and take their keypoints), then the pose is
   // refined again.

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 namespace rgbd::slam {
 
@@ -33,7 +34,8 @@ double chi2(const Pose& T_cam_world, const Eigen::Vector3d& p_w, const Eigen::Ve
 
 Result<PoseRefinementResult> refine_pose(const Pose& T_world_cam_guess, const Points3& p_world,
                                          const Points3& p_cam, const Information3& information,
-                                         const PoseRefinementConfig& config) {
+                                         const PoseRefinementConfig& config,
+                                         const PosePrior* prior) {
   using R = Result<PoseRefinementResult>;
   const size_t n = p_world.size();
   if (p_cam.size() != n || information.size() != n)
@@ -66,6 +68,14 @@ Result<PoseRefinementResult> refine_pose(const Pose& T_world_cam_guess, const Po
       const Eigen::Matrix<double, 6, 3> JtW = J.transpose() * information[i] * w;
       H.noalias() += JtW * J;
       b.noalias() -= JtW * e;
+    }
+    if (prior) {
+      const Pose e = T_cam_world * prior->T_cam_world.inverse();
+      Eigen::Matrix<double, 6, 1> r;
+      const Eigen::AngleAxisd rotation(e.linear());
+      r << e.translation(), rotation.angle() * rotation.axis();
+      H += prior->information;
+      b -= prior->information * r;
     }
     const Eigen::Matrix<double, 6, 1> delta = H.ldlt().solve(b);
     if (!delta.allFinite()) return R::failure("refine_pose: singular system");

@@ -26,13 +26,22 @@ struct PoseRefinementResult {
   double mean_chi2 = 0.0;  // over the inliers
 };
 
+// A Gaussian prior on the pose beside the point terms: the residual is the
+// tangent (translation, rotation) of T_cam_world * prior^-1, weighted by
+// information (the perturbation T_cam_world <- exp(delta) * T_cam_world).
+struct PosePrior {
+  Pose T_cam_world = Pose::Identity();
+  Eigen::Matrix<double, 6, 6> information = Eigen::Matrix<double, 6, 6>::Zero();
+};
+
 // Refines a camera pose against known world points measured in the camera
 // frame: minimises sum rho(|L_i (T_cam_world p_world_i - p_cam_i)|^2) with
 // L_i^T L_i = information_i (robust Huber, Gauss-Newton on SE(3)), starting
 // from T_world_cam_guess. Fails when fewer than min_matches stay inliers.
 Result<PoseRefinementResult> refine_pose(const Pose& T_world_cam_guess, const Points3& p_world,
                                          const Points3& p_cam, const Information3& information,
-                                         const PoseRefinementConfig& config);
+                                         const PoseRefinementConfig& config,
+                                         const PosePrior* prior = nullptr);
 
 // Exponential map of se(3) with (translation, rotation) ordering, first order
 // in the coupling: precise enough for small Gauss-Newton steps.

@@ -227,6 +227,10 @@ static void fields(Visitor& v, DenseAlignmentConfig& c) {
   v.field("min_valid_share", c.min_valid_share);
   v.field("max_correction_m", c.max_correction_m);
   v.field("max_correction_deg", c.max_correction_deg);
+  v.field("information_scale", c.information_scale);
+  v.field("keyframe_edge_scale", c.keyframe_edge_scale);
+  v.field("keyframe_edge_max_disagreement_m", c.keyframe_edge_max_disagreement_m);
+  v.field("keyframe_edge_max_disagreement_deg", c.keyframe_edge_max_disagreement_deg);
 }
 
 static void check(ConfigReader& r, const DenseAlignmentConfig& c) {
@@ -240,6 +244,11 @@ static void check(ConfigReader& r, const DenseAlignmentConfig& c) {
   r.require(c.min_valid_share >= 0.0 && c.min_valid_share <= 1.0, "min_valid_share", "in [0, 1]");
   r.require(c.max_correction_m > 0.0, "max_correction_m", "> 0");
   r.require(c.max_correction_deg > 0.0, "max_correction_deg", "> 0");
+  r.require(c.information_scale >= 0.0, "information_scale", ">= 0");
+  r.require(c.keyframe_edge_scale >= 0.0, "keyframe_edge_scale", ">= 0");
+  r.require(c.keyframe_edge_max_disagreement_m >= 0.0, "keyframe_edge_max_disagreement_m", ">= 0");
+  r.require(c.keyframe_edge_max_disagreement_deg >= 0.0, "keyframe_edge_max_disagreement_deg",
+            ">= 0");
 }
 
 Result<SlamConfig> SlamConfig::from_yaml(const YAML::Node& root) {

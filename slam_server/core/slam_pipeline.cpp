@@ -87,6 +87,7 @@ SlamPipeline::FrameOutput SlamPipeline::track_frame(const RgbdFrame& frame) {
     result.blurred = sharpness.blurred;
   }
   const DepthSampler depth = tracker_.depth(prepared);
+  dense_measurement_.reset();
   if (config_.dense.enabled) {
     ScopedTimer timer(timings_, "frontend.dense_prepare");
     dense_frame_ = dense_.prepare(prepared.gray, frame.depth, frame.depth_units_per_metre,
@@ -189,7 +190,26 @@ void SlamPipeline::refine_dense(Localization& at, const FrameResult& result) {
     return;
   }
   ++counters_.dense_refined;
-  at.T_world_cam = orthonormalized(T_world_kf * aligned->T_cur_ref.inverse());
+  const Pose T_world_dense = orthonormalized(T_world_kf * aligned->T_cur_ref.inverse());
+  const Pose moved = at.T_world_cam.inverse() * T_world_dense;
+  // A keyframe edge only from a dense pose the features agree with: where
+  // they part, one of them is wrong, and the graph must not hear it twice.
+  if (moved.translation().norm() <= config_.dense.keyframe_edge_max_disagreement_m &&
+      rotation_deg(moved) <= config_.dense.keyframe_edge_max_disagreement_deg)
+    dense_measurement_ = DenseMeasurement{reference_.id, aligned->T_cur_ref, aligned->information};
+  get_logger("slam.pipeline")
+      ->debug("frame {}: dense moved {:.2f} mm {:.3f} deg, {} px, sigma {:.1f} grey {:.4f} m",
+              result.sequence, moved.translation().norm() * 1e3, rotation_deg(moved),
+              aligned->points, aligned->photometric_sigma, aligned->depth_sigma_at_1m);
+  if (config_.dense.information_scale <= 0.0 || at.map_matches == 0) {
+    at.T_world_cam = T_world_dense;
+    return;
+  }
+  // Both measurements in one solve: the map's features and the dense pose.
+  PosePrior prior;
+  prior.T_cam_world = T_world_dense.inverse();
+  prior.information = aligned->information * config_.dense.information_scale;
+  localizer_.refine(map_.features, tracks_, at, &prior);
 }
 
 void SlamPipeline::recover(const RgbdFrame& frame, const PreparedFrame& prepared,
@@ -261,6 +281,15 @@ void SlamPipeline::make_keyframe(const RgbdFrame& frame, const FrameKeypointSet&
   BuiltKeyframe built =
       builder_.build(frame.stamp_ns, result.T_world_cam, previous, keypoints, depth, tracks_, map_);
   const KeyframeId id = built.update.keyframe.id;
+  if (previous && dense_measurement_ && dense_measurement_->reference == previous->id &&
+      config_.dense.keyframe_edge_scale > 0.0) {
+    PoseConstraint edge;
+    edge.from = previous->id;
+    edge.to = id;
+    edge.T_from_to = dense_measurement_->T_cur_ref.inverse();
+    edge.information = dense_measurement_->information * config_.dense.keyframe_edge_scale;
+    built.update.pose_constraints.push_back(edge);
+  }
   get_logger("slam.pipeline")
       ->debug("keyframe {}: {} orb, {} guided, {} re-observed, {} new", id,
               keypoints.keypoints.size(), result.guided_matches, built.reobserved,

@@ -156,6 +156,13 @@ class SlamPipeline {
   Pose T_world_previous_ = Pose::Identity();
   bool initialized_ = false;
   DenseFrame dense_frame_;  // this frame's pyramid (when dense alignment is on)
+  // This frame's dense alignment against its reference keyframe, if any.
+  struct DenseMeasurement {
+    KeyframeId reference = 0;
+    Pose T_cur_ref = Pose::Identity();
+    Matrix6d information = Matrix6d::Zero();
+  };
+  std::optional<DenseMeasurement> dense_measurement_;
   // The newest keyframes' dense references (revisits go back to older ones).
   std::map<KeyframeId, DenseReference> dense_references_;
 

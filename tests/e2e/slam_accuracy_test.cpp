@@ -75,11 +75,13 @@ TEST(SlamAccuracy, Fr1XyzWindowMeetsTheBounds) {
               ate->stats.rmse * 1e3, rpe->trans_m.rmse * 1e3, rpe->rot_deg.rmse,
               static_cast<unsigned long long>(result.counters.keyframes));
   EXPECT_EQ(ate->stats.count, 200u);
-  // Sequential, the run is the same every time: 9.94 mm and 0.359 deg. The
-  // bounds leave 0.55 mm and 0.016 deg for another compiler's rounding; the
-  // threaded runs spread 9.9-10.0 mm and 0.358-0.362 deg.
+  // Sequential, the run is the same every time: 9.95 mm, 0.359 deg and
+  // 5.10 mm per frame (the dense refinement took the last from 5.32). The
+  // bounds leave about 5 % for another compiler's rounding; threaded runs
+  // spread 9.9-10.3 mm and 0.358-0.365 deg.
   EXPECT_LE(ate->stats.rmse, 0.0105);
   EXPECT_LE(rpe->rot_deg.rmse, 0.375);
+  EXPECT_LE(rpe->trans_m.rmse, 0.0054);
 }
 
 TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {
@@ -103,8 +105,8 @@ TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {
   ASSERT_TRUE(static_ate.ok());
   std::printf("rotation: ATE rmse %.2f mm (a camera that never moves: %.1f mm)\n",
               ate->stats.rmse * 1e3, static_ate->stats.rmse * 1e3);
-  // Measured 1.14 mm, sequential (1.1-1.8 mm threaded).
-  EXPECT_LE(ate->stats.rmse, 0.0025);
+  // Measured 0.35 mm, sequential (1.14 mm before the dense refinement).
+  EXPECT_LE(ate->stats.rmse, 0.0010);
 }
 
 }  // namespace

@@ -57,6 +57,40 @@ TEST(PoseRefinement, ConvergesFromPerturbedGuessAndRejectsOutliers) {
   EXPECT_GE(refined->inliers, 170);
 }
 
+TEST(PoseRefinement, APriorPullsThePoseByItsWeight) {
+  const CameraIntrinsics camera = *camera_preset("synthetic");
+  const DepthNoiseConfig noise_model{0.0014, 1.0};
+  Points3 p_world, p_cam;
+  Information3 information;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, camera.width), v(0, camera.height), z(0.8, 3.5);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d p = camera.backproject(u(rng), v(rng), z(rng));
+    p_world.push_back(p);  // the camera is at the world origin
+    p_cam.push_back(p);
+    information.push_back(*point_information(camera, p, noise_model));
+  }
+  Pose elsewhere = Pose::Identity();
+  elsewhere.translation() = Eigen::Vector3d(0.01, 0.0, 0.0);
+  PosePrior prior;
+  prior.T_cam_world = elsewhere.inverse();
+
+  // Without weight the prior changes nothing; with overwhelming weight the
+  // pose is the prior's; with the points' own weight it lies in between.
+  const auto at_weight = [&](double w) {
+    prior.information = Eigen::Matrix<double, 6, 6>::Identity() * w;
+    auto refined =
+        refine_pose(Pose::Identity(), p_world, p_cam, information, PoseRefinementConfig{}, &prior);
+    EXPECT_TRUE(refined.ok()) << refined.error();
+    return refined.ok() ? refined->T_world_cam.translation().x() : -1.0;
+  };
+  EXPECT_NEAR(at_weight(0.0), 0.0, 1e-9);
+  EXPECT_NEAR(at_weight(1e12), 0.01, 1e-6);
+  const double between = at_weight(1e6);
+  EXPECT_GT(between, 0.0001);
+  EXPECT_LT(between, 0.0099);
+}
+
 TEST(PoseRefinement, FailsWithTooFewMatches) {
   Points3 p{{0, 0, 1}, {1, 0, 2}, {0, 1, 3}};
   Information3 info(3, Eigen::Matrix3d::Identity());

@@ -8,9 +8,9 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
 #include "slam_server/core/frame_result.hpp"
+#include "tests/unit/slam_server/core/desk_frames.hpp"
 
 namespace rgbd::slam {
 namespace {
@@ -30,23 +30,18 @@ Pose perturbation(double mm, double deg) {
 }
 
 TEST(DenseAlignment, RecoversTheMotionBetweenTwoFramesOfTheDeskScene) {
-  SyntheticSource::Options options;
-  options.scene = "desk";
-  options.frames = 10;
-  options.seed = 5;
-  auto source = SyntheticSource::open(options);
-  ASSERT_TRUE(source.ok()) << source.error();
-  auto first = (*source)->render_frame(0);
-  auto second = (*source)->render_frame(3);
-  ASSERT_TRUE(first.ok() && second.ok());
-  const Trajectory& truth = (*source)->groundtruth();
-  const Pose T_second_first = truth[3].T_world_cam.inverse() * truth[0].T_world_cam;
+  std::string why;
+  const testing::DeskFrames desk = testing::desk_frames(0, 3, &why);
+  ASSERT_TRUE(desk.source) << why;
+  const RgbdFrame* first = &desk.first;
+  const RgbdFrame* second = &desk.second;
+  const Pose T_second_first = desk.T_world_second.inverse() * desk.T_world_first;
   ASSERT_GT(T_second_first.translation().norm(), 0.005);
 
   DenseAlignmentConfig config;
   config.max_correction_m = 0.1;
   config.max_correction_deg = 10;
-  const DenseAligner aligner(config, (*source)->camera());
+  const DenseAligner aligner(config, desk.source->camera());
   const DenseReference reference = aligner.reference(aligner.prepare(
       gray_of(*first), first->depth, first->depth_units_per_metre, Pose::Identity()));
   ASSERT_GT(reference.levels.front().size(), 1000u);
@@ -69,7 +64,7 @@ TEST(DenseAlignment, RecoversTheMotionBetweenTwoFramesOfTheDeskScene) {
   // A guess too far from where the alignment ends is refused, with why.
   DenseAlignmentConfig strict = config;
   strict.max_correction_m = 0.001;
-  const DenseAligner tight(strict, (*source)->camera());
+  const DenseAligner tight(strict, desk.source->camera());
   auto refused = tight.align(reference, current, Pose::Identity());
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.error().find("from the feature pose"), std::string::npos) << refused.error();

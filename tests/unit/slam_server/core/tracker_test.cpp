@@ -6,26 +6,21 @@
 
 #include <gtest/gtest.h>
 
-#include "common/sim/synthetic_source.hpp"
 #include "slam_server/core/frame_result.hpp"
+#include "tests/unit/slam_server/core/desk_frames.hpp"
 
 namespace rgbd::slam {
 namespace {
 
 TEST(Tracker, EstimatesTheMotionBetweenTwoFramesOfTheDeskScene) {
-  SyntheticSource::Options options;
-  options.scene = "desk";
-  options.frames = 10;
-  options.seed = 5;
-  auto source = SyntheticSource::open(options);
-  ASSERT_TRUE(source.ok()) << source.error();
-  auto first = (*source)->render_frame(0);
-  auto second = (*source)->render_frame(3);
-  ASSERT_TRUE(first.ok() && second.ok());
-  const Trajectory& truth = (*source)->groundtruth();
+  std::string why;
+  const testing::DeskFrames desk = testing::desk_frames(0, 3, &why);
+  ASSERT_TRUE(desk.source) << why;
+  const RgbdFrame* first = &desk.first;
+  const RgbdFrame* second = &desk.second;
 
   StageTimings timings;
-  Tracker tracker(Tracker::Config{}, (*source)->camera(), timings);
+  Tracker tracker(Tracker::Config{}, desk.source->camera(), timings);
   Tracks tracks;
   PreparedFrame prepared = tracker.prepare(*first);
   const FrameKeypointSet keypoints = tracker.detect(*first, prepared, tracks);
@@ -46,7 +41,7 @@ TEST(Tracker, EstimatesTheMotionBetweenTwoFramesOfTheDeskScene) {
   EXPECT_GT(vo.inliers, 200);
   // Outliers of the consensus are dropped; every survivor has both depths.
   EXPECT_LE(tracks.size(), static_cast<size_t>(vo.tracks));
-  const Pose expected = truth[0].T_world_cam.inverse() * truth[3].T_world_cam;
+  const Pose expected = desk.T_world_first.inverse() * desk.T_world_second;
   const Pose error = expected.inverse() * vo.T_previous_current;
   EXPECT_LT(error.translation().norm(), 0.005);
   EXPECT_LT(rotation_deg(error), 0.3);

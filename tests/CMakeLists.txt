@@ -54,6 +54,13 @@ add_test(NAME thread_safety_analysis
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/static/check_thread_safety.py
                  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(thread_safety_analysis PROPERTIES LABELS "static" SKIP_RETURN_CODE 77)
+# The accuracy protocol never reads the held-out frames 500.. of fr1_xyz: it
+# refuses them (with why) unless told that this is the acceptance run.
+add_test(NAME accuracy_protocol_refuses_held_out_frames
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/accuracy_protocol.py
+                 --sequence ${CMAKE_CURRENT_SOURCE_DIR} --last 600)
+set_tests_properties(accuracy_protocol_refuses_held_out_frames PROPERTIES LABELS "static;quick"
+                     PASS_REGULAR_EXPRESSION "frames 500[.][.] are held out; --last 600 needs --acceptance")
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt AND RGBD_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()

@@ -48,10 +48,13 @@ matching:                      # guided matching of map features on keyframes
 
 dense:                         # per-frame pose refined against the reference keyframe's pixels
   # Photometric + geometric Gauss-Newton on an image pyramid, robust scales
-  # estimated from the residuals; started from the feature pose. Off: on the
-  # fr1_xyz development frames 0-499 it did not pay (ATE / rot. RPE per frame,
-  # off 12.1 mm / 0.428 deg; on 11.3 / 0.467; photometric only 11.5 / 0.412,
-  # but 11.1 mm against 9.9 on frames 0-199; tests/benchmarks/accuracy_protocol.py).
+  # estimated from each step's residuals; started from the feature pose. Its
+  # pose is a prior of the map refinement, and a new keyframe's dense pose an
+  # edge to the previous keyframe. Chosen on fr1_xyz frames 0-499 (windows
+  # 0-199, 150-349, 300-499; tests/benchmarks/accuracy_protocol.py),
+  # sequential back-end: ATE 11.9 -> 11.0 mm, RPE per frame 0.432 -> 0.397 deg
+  # and 6.62 -> 5.81 mm; a replacement of the feature pose, or the geometric
+  # term alone, was worse.
   enabled: true
   finest_level: 1              # 0: full resolution, 1: half
   levels: 3

@@ -9,6 +9,9 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "slam_server/core/frame_result.hpp"
+#include "slam_server/core/pose_refinement.hpp"
+
 namespace rgbd::slam {
 
 namespace {
@@ -37,21 +40,23 @@ Eigen::Vector3f sample3(const cv::Mat& m, float u, float v) {
           w00 * r0[2] + w01 * r0[5] + w10 * r1[2] + w11 * r1[5]};
 }
 
-// Central differences; NaN where a neighbour is NaN (unknown depth).
-void gradients(const cv::Mat& m, cv::Mat& dx, cv::Mat& dy) {
-  dx = cv::Mat(m.size(), CV_32F, cv::Scalar(0));
-  dy = cv::Mat(m.size(), CV_32F, cv::Scalar(0));
-  for (int y = 1; y + 1 < m.rows; ++y) {
-    const float* up = m.ptr<float>(y - 1);
+// The value with its central differences, interleaved (CV_32FC3); the
+// differences are NaN where a neighbour is NaN (unknown depth), 0 on the border.
+cv::Mat with_gradients(const cv::Mat& m) {
+  cv::Mat out(m.size(), CV_32FC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < m.rows; ++y) {
     const float* row = m.ptr<float>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < m.cols; ++x) o[3 * x] = row[x];
+    if (y == 0 || y + 1 == m.rows) continue;
+    const float* up = m.ptr<float>(y - 1);
     const float* down = m.ptr<float>(y + 1);
-    float* ox = dx.ptr<float>(y);
-    float* oy = dy.ptr<float>(y);
     for (int x = 1; x + 1 < m.cols; ++x) {
-      ox[x] = 0.5f * (row[x + 1] - row[x - 1]);
-      oy[x] = 0.5f * (down[x] - up[x]);
+      o[3 * x + 1] = 0.5f * (row[x + 1] - row[x - 1]);
+      o[3 * x + 2] = 0.5f * (down[x] - up[x]);
     }
   }
+  return out;
 }
 
 // Half resolution: the mean of each 2x2 block; for depth only when all four
@@ -100,16 +105,6 @@ double robust_scale(std::vector<float>& abs_residuals, double floor) {
 double huber_weight(double normalized) {
   const double a = std::abs(normalized);
   return a <= kHuber ? 1.0 : kHuber / a;
-}
-
-// exp of the tangent (translation, rotation), applied on the left.
-Pose tangent_pose(const Eigen::Matrix<double, 6, 1>& xi) {
-  Pose T = Pose::Identity();
-  const Eigen::Vector3d w = xi.tail<3>();
-  const double angle = w.norm();
-  if (angle > 0) T.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-  T.translation() = xi.head<3>();
-  return T;
 }
 
 // The row of d(residual)/d(tangent) for d(residual)/d(point) = g at point
@@ -164,24 +159,20 @@ DenseFrame DenseAligner::prepare(const cv::Mat& gray, const cv::Mat& depth_raw,
   gray.convertTo(gray_f, CV_32F);
   depth_raw.convertTo(depth_m, CV_32F, 1.0 / depth_units_per_metre);
   depth_m.setTo(kNaN, depth_raw == 0);
-  DenseLevel level = pinhole_at(finest_, 0);
   // Depth is not interpolated across the undistortion: nearest keeps edges.
-  cv::remap(gray_f, level.gray, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  cv::remap(depth_m, level.depth, map_x_, map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+  cv::Mat gray_level, depth_level;
+  cv::remap(gray_f, gray_level, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::remap(depth_m, depth_level, map_x_, map_y_, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
             cv::Scalar(kNaN));
   for (int l = 0; l < config_.levels; ++l) {
     if (l > 0) {
-      DenseLevel next = pinhole_at(finest_, l);
-      next.gray = half_gray(frame.levels.back().gray);
-      next.depth = half_depth(frame.levels.back().depth);
-      level = std::move(next);
+      gray_level = half_gray(gray_level);
+      depth_level = half_depth(depth_level);
     }
-    gradients(level.gray, level.gray_dx, level.gray_dy);
-    gradients(level.depth, level.depth_dx, level.depth_dy);
-    cv::merge(std::vector<cv::Mat>{level.gray, level.gray_dx, level.gray_dy}, level.gray_samples);
-    cv::merge(std::vector<cv::Mat>{level.depth, level.depth_dx, level.depth_dy},
-              level.depth_samples);
-    frame.levels.push_back(level);
+    DenseLevel level = pinhole_at(finest_, l);
+    level.gray_samples = with_gradients(gray_level);
+    level.depth_samples = with_gradients(depth_level);
+    frame.levels.push_back(std::move(level));
   }
   return frame;
 }
@@ -192,18 +183,18 @@ DenseReference DenseAligner::reference(const DenseFrame& frame) const {
   const double min_gradient_sq = config_.min_gradient * config_.min_gradient;
   for (const DenseLevel& l : frame.levels) {
     std::vector<DenseReference::Point> points;
-    for (int y = 2; y + 2 < l.gray.rows; ++y) {
-      for (int x = 2; x + 2 < l.gray.cols; ++x) {
-        const float z = l.depth.at<float>(y, x);
+    for (int y = 2; y + 2 < l.gray_samples.rows; ++y) {
+      for (int x = 2; x + 2 < l.gray_samples.cols; ++x) {
+        const float z = l.depth_samples.at<cv::Vec3f>(y, x)[0];
         if (!std::isfinite(z) || z < kMinDepthM || z > config_.max_depth_m) continue;
-        const float gx = l.gray_dx.at<float>(y, x), gy = l.gray_dy.at<float>(y, x);
-        if (gx * gx + gy * gy < min_gradient_sq) continue;
+        const cv::Vec3f& grey = l.gray_samples.at<cv::Vec3f>(y, x);
+        if (grey[1] * grey[1] + grey[2] * grey[2] < min_gradient_sq) continue;
         // Only the depth moves to the colour time; the pixel is the colour image's.
         const Eigen::Vector3d at_depth_time((x - l.cx) / l.fx * z, (y - l.cy) / l.fy * z, z);
         const double z_color = (T_color_depth * at_depth_time).z();
         if (z_color < kMinDepthM) continue;
         const Eigen::Vector3d p((x - l.cx) / l.fx * z_color, (y - l.cy) / l.fy * z_color, z_color);
-        points.push_back({p.cast<float>(), l.gray.at<float>(y, x)});
+        points.push_back({p.cast<float>(), grey[0]});
       }
     }
     if (static_cast<int>(points.size()) > config_.max_points) {
@@ -230,7 +221,7 @@ void DenseAligner::accumulate(const std::vector<DenseReference::Point>& points, 
   const Eigen::Vector3f td = T_depth_color.translation().cast<float>();
   const float fx = static_cast<float>(l.fx), fy = static_cast<float>(l.fy);
   const float cx = static_cast<float>(l.cx), cy = static_cast<float>(l.cy);
-  const float max_u = l.gray.cols - 2.f, max_v = l.gray.rows - 2.f;
+  const float max_u = l.gray_samples.cols - 2.f, max_v = l.gray_samples.rows - 2.f;
   for (const DenseReference::Point& point : points) {
     const Eigen::Vector3f Y = R * point.p + t;
     if (Y.z() < kMinDepthM) continue;
@@ -306,7 +297,7 @@ Result<DenseResult> DenseAligner::align(const DenseReference& reference, const D
       add(step.depth_r, step.depth_j, sigma_z);
       const Eigen::Matrix<double, 6, 1> xi = H.ldlt().solve(-b);
       if (!xi.allFinite()) return R::failure("dense: degenerate system");
-      T = tangent_pose(xi) * T;
+      T = se3_exp(xi) * T;
       ++result.iterations;
       result.information = H;
       result.photometric_sigma = sigma_i;
@@ -320,7 +311,7 @@ Result<DenseResult> DenseAligner::align(const DenseReference& reference, const D
                       std::to_string(reference.levels.front().size()) + " pixels in view");
   const Pose correction = T * T_cur_ref_guess.inverse();
   const double moved_m = correction.translation().norm();
-  const double turned_deg = Eigen::AngleAxisd(correction.linear()).angle() * 180.0 / M_PI;
+  const double turned_deg = rotation_deg(correction);
   if (moved_m > config_.max_correction_m || turned_deg > config_.max_correction_deg)
     return R::failure("dense: moved " + std::to_string(moved_m * 1000) + " mm, " +
                       std::to_string(turned_deg) + " deg from the feature pose");

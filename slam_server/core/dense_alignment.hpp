@@ -41,13 +41,12 @@ struct DenseAlignmentConfig {
   double keyframe_edge_max_disagreement_deg = 0.3;
 };
 
-// One level of a frame's pyramid, undistorted: grey (float), depth (metres,
-// 0 where unknown) and their image gradients, with the level's pinhole.
+// One level of a frame's pyramid, undistorted, with the level's pinhole:
+// grey (float) and depth (metres, NaN where unknown), each with its image
+// gradient, interleaved as (value, d/dx, d/dy) so that one bilinear fetch
+// gives all three.
 struct DenseLevel {
-  cv::Mat gray, gray_dx, gray_dy;
-  cv::Mat depth, depth_dx, depth_dy;
-  // (value, d/dx, d/dy) interleaved: one bilinear fetch gives all three.
-  cv::Mat gray_samples, depth_samples;
+  cv::Mat gray_samples, depth_samples;  // CV_32FC3
   double fx = 0, fy = 0, cx = 0, cy = 0;
 };
 

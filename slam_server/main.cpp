@@ -108,6 +108,11 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
       static_cast<unsigned long long>(c.revisits),
       static_cast<unsigned long long>(c.deferred_keyframes),
       static_cast<unsigned long long>(c.loop_closures), static_cast<unsigned long long>(c.blurred));
+  std::fprintf(stderr,
+               "re-anchoring (sharp frames with few map matches): %llu moved, %llu kept their "
+               "pose\n",
+               static_cast<unsigned long long>(c.reanchored),
+               static_cast<unsigned long long>(c.reanchor_refused));
   std::fprintf(stderr, "dense alignment: %llu frames refined, %llu refused (feature pose kept)\n",
                static_cast<unsigned long long>(c.dense_refined),
                static_cast<unsigned long long>(c.dense_refused));

@@ -37,6 +37,12 @@ refinement:                    # per-frame pose against the feature map
   huber_threshold: 2.5         # whitened residual norm
   outlier_chi2: 16
   min_matches: 12
+  min_inlier_share: 0           # of the candidates, kept as inliers (0: any)
+  # A blurred frame's tracks can slide together into a consensus that is not
+  # the motion; a refinement that keeps fewer than this share of them fails
+  # (the frame is VO-only). On every 3rd frame of fr1_xyz 0-499 (threaded):
+  # ATE 12.5-20.4 -> 12.6-13.4 mm; windows unchanged within their spread.
+  blurred_min_inlier_share: 0.3
 
 matching:                      # guided matching of map features on keyframes
   search_radius_px: 12
@@ -93,6 +99,10 @@ relocalization:                # lost: ORB descriptors against the whole map, RA
   hypotheses: 2000
   min_inliers: 20
   inlier_distance_m: 0.04
+  # A sharp frame that VO tracks but the map holds by fewer features than
+  # this has likely inherited a wrong pose from a blurred one: it is searched
+  # for in the whole map too, and moved when that holds twice the features.
+  reanchor_below_map_matches: 40
 
 blur_gating:                   # blurred frames (walking robot's vibration) are tracked, never keyframes
   enabled: true

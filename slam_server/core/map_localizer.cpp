@@ -12,7 +12,7 @@ MapLocalizer::MapLocalizer(Config config, CameraIntrinsics camera, StageTimings&
       log_(get_logger("slam.localizer")) {}
 
 void MapLocalizer::refine(const FeatureMap& map, Tracks& tracks, Localization& at,
-                          const PosePrior* prior) const {
+                          const PosePrior* prior, bool blurred) const {
   Points3 p_world, p_cam;
   Information3 information;
   std::vector<int> index;
@@ -26,8 +26,11 @@ void MapLocalizer::refine(const FeatureMap& map, Tracks& tracks, Localization& a
     information.push_back(t.information);
     index.push_back(static_cast<int>(i));
   }
-  auto refined =
-      refine_pose(at.T_world_cam, p_world, p_cam, information, config_.refinement, prior);
+  PoseRefinementConfig refinement = config_.refinement;
+  if (blurred)
+    refinement.min_inlier_share =
+        std::max(refinement.min_inlier_share, refinement.blurred_min_inlier_share);
+  auto refined = refine_pose(at.T_world_cam, p_world, p_cam, information, refinement, prior);
   if (!refined) {
     if (at.failure.empty()) at.failure = "map: " + refined.error();
     at.map_matches = 0;
@@ -84,6 +87,36 @@ void MapLocalizer::match_untracked(const FeatureMap& map, FrameKeypointSet& k,
   // As before the split: a frame with guided matches from an earlier call
   // refines again even when this call added none.
   if (at.guided_matches > 0) refine(map, tracks, at);
+}
+
+bool MapLocalizer::reanchor(const FeatureMap& map, FrameKeypointSet& keypoints,
+                            const DepthSampler& depth, uint64_t sequence, Tracks& tracks,
+                            Localization& at, std::mt19937& rng) const {
+  ScopedTimer timer(timings_, "frontend.reanchor");
+  auto found = descriptor_pose(map, keypoints.prepared, nullptr, config_.relocalization.search,
+                               config_.ransac, rng);
+  if (!found) return false;
+  Localization candidate;
+  candidate.T_world_cam = found->T_world_cam;
+  // The map features the tracks follow were matched under the doubted
+  // pose; the candidate keeps their image motion only.
+  Tracks candidate_tracks = tracks;
+  for (Track& t : candidate_tracks) t.feature = kNoFeature;
+  FrameKeypointSet candidate_keypoints = keypoints;
+  match_untracked(map, candidate_keypoints, depth, candidate_tracks, candidate, rng);
+  if (candidate.map_matches < 2 * std::max(at.map_matches, 1) ||
+      candidate.map_matches < config_.relocalization.search.min_inliers) {
+    log_->debug("frame {}: re-anchoring kept the pose: {} map matches against {}", sequence,
+                candidate.map_matches, at.map_matches);
+    return false;
+  }
+  log_->info("frame {}: re-anchored on the map, {} map matches instead of {}", sequence,
+             candidate.map_matches, at.map_matches);
+  candidate.relocalized = true;
+  at = std::move(candidate);
+  tracks = std::move(candidate_tracks);
+  keypoints = std::move(candidate_keypoints);
+  return true;
 }
 
 bool MapLocalizer::recover(const FeatureMap& map, FrameKeypointSet& keypoints,

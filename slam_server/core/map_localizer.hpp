@@ -24,6 +24,10 @@ namespace rgbd::slam {
 struct RelocalizationConfig {
   bool enabled = true;
   DescriptorPoseConfig search;
+  // A sharp frame that VO tracks well but the map holds by fewer features
+  // than this has likely inherited a wrong pose (from a blurred frame):
+  // search the whole map for it, as for a lost one. 0: never.
+  int reanchor_below_map_matches = 40;
 };
 
 // Where the frame is on the map. Plain inputs and outputs; the pose, the
@@ -53,8 +57,9 @@ class MapLocalizer {
   // Refines the pose in `at` on the tracked map features; tracks that
   // disagree with the map are dropped. No map matches on failure.
   // prior: a pose measurement beside the map's (the dense alignment's).
+  // blurred: the frame is blurred (refinement.blurred_min_inlier_share applies).
   void refine(const FeatureMap& map, Tracks& tracks, Localization& at,
-              const PosePrior* prior = nullptr) const;
+              const PosePrior* prior = nullptr, bool blurred = false) const;
   // Guided matching of untracked map features among the free keypoints;
   // matches become tracks (and take their keypoints), then the pose is
   // refined again.
@@ -65,6 +70,10 @@ class MapLocalizer {
   // detected the keypoints afresh): guided matching around the pose in `at`
   // (the last one), then (enabled) relocalization against the whole map.
   // Returns whether the map was found; at.T_world_cam is then its pose.
+  // Searches the whole map for a pose that holds many more of its features
+  // than `at` does; on success `at` and `tracks` take it.
+  bool reanchor(const FeatureMap& map, FrameKeypointSet& keypoints, const DepthSampler& depth,
+                uint64_t sequence, Tracks& tracks, Localization& at, std::mt19937& rng) const;
   bool recover(const FeatureMap& map, FrameKeypointSet& keypoints, const DepthSampler& depth,
                uint64_t sequence, Tracks& tracks, Localization& at, std::mt19937& rng) const;
 

@@ -96,6 +96,9 @@ Result<PoseRefinementResult> refine_pose(const Pose& T_world_cam_guess, const Po
   if (result.inliers < config.min_matches)
     return R::failure("refine_pose: " + std::to_string(result.inliers) + " inliers, need " +
                       std::to_string(config.min_matches));
+  if (result.inliers < config.min_inlier_share * static_cast<double>(n))
+    return R::failure("refine_pose: " + std::to_string(result.inliers) + " inliers of " +
+                      std::to_string(n) + " candidates");
   result.mean_chi2 = sum_chi2 / result.inliers;
   result.T_world_cam = T_cam_world.inverse();
   return result;

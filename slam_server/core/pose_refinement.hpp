@@ -17,6 +17,12 @@ struct PoseRefinementConfig {
   double huber_threshold = 2.5;  // on the whitened residual norm (sigmas)
   double outlier_chi2 = 16.0;    // whitened squared error beyond which a match is an outlier
   int min_matches = 12;
+  // Below this share of the candidates kept as inliers, the guess and the
+  // map disagree too much for either to be trusted: the refinement fails.
+  double min_inlier_share = 0.0;
+  // The same for a blurred frame, whose tracks may have slid together into a
+  // consensus that is not the motion (the caller picks which applies).
+  double blurred_min_inlier_share = 0.3;
 };
 
 struct PoseRefinementResult {

@@ -82,6 +82,8 @@ static void fields(Visitor& v, PoseRefinementConfig& c) {
   v.field("huber_threshold", c.huber_threshold);
   v.field("outlier_chi2", c.outlier_chi2);
   v.field("min_matches", c.min_matches);
+  v.field("min_inlier_share", c.min_inlier_share);
+  v.field("blurred_min_inlier_share", c.blurred_min_inlier_share);
 }
 
 static void check(ConfigReader& r, const PoseRefinementConfig& c) {
@@ -89,6 +91,9 @@ static void check(ConfigReader& r, const PoseRefinementConfig& c) {
   r.require(c.huber_threshold > 0.0, "huber_threshold", "> 0");
   r.require(c.outlier_chi2 > 0.0, "outlier_chi2", "> 0");
   r.require(c.min_matches >= 3, "min_matches", ">= 3");
+  r.require(c.min_inlier_share >= 0.0 && c.min_inlier_share < 1.0, "min_inlier_share", "in [0, 1)");
+  r.require(c.blurred_min_inlier_share >= 0.0 && c.blurred_min_inlier_share < 1.0,
+            "blurred_min_inlier_share", "in [0, 1)");
 }
 
 template <typename Visitor>
@@ -169,10 +174,12 @@ template <typename Visitor>
 static void fields(Visitor& v, RelocalizationConfig& c) {
   v.field("enabled", c.enabled);
   fields(v, c.search);
+  v.field("reanchor_below_map_matches", c.reanchor_below_map_matches);
 }
 
 static void check(ConfigReader& r, const RelocalizationConfig& c) {
   check(r, c.search);
+  r.require(c.reanchor_below_map_matches >= 0, "reanchor_below_map_matches", ">= 0");
 }
 
 template <typename Visitor>

@@ -162,7 +162,15 @@ Localization SlamPipeline::localize(const RgbdFrame& frame, const PreparedFrame&
       T_world_previous_ * (vo.ok ? vo.T_previous_current : tracker_.predicted_motion());
   {
     ScopedTimer timer(timings_, "frontend.refine");
-    localizer_.refine(map_.features, tracks_, at);
+    localizer_.refine(map_.features, tracks_, at, nullptr, result.blurred);
+  }
+  if (vo.ok && !result.blurred &&
+      at.map_matches < config_.relocalization.reanchor_below_map_matches) {
+    FrameKeypointSet keypoints = tracker_.detect(frame, prepared, tracks_);
+    if (localizer_.reanchor(map_.features, keypoints, depth, frame.sequence, tracks_, at, rng_))
+      ++counters_.reanchored;
+    else
+      ++counters_.reanchor_refused;
   }
   if (at.map_matches > 0) {
     result.status = vo.ok ? TrackingStatus::kTracking : TrackingStatus::kMapOnly;
@@ -209,7 +217,7 @@ void SlamPipeline::refine_dense(Localization& at, const FrameResult& result) {
   PosePrior prior;
   prior.T_cam_world = T_world_dense.inverse();
   prior.information = aligned->information * config_.dense.information_scale;
-  localizer_.refine(map_.features, tracks_, at, &prior);
+  localizer_.refine(map_.features, tracks_, at, &prior, result.blurred);
 }
 
 void SlamPipeline::recover(const RgbdFrame& frame, const PreparedFrame& prepared,

@@ -37,6 +37,8 @@ struct PipelineCounters {
   uint64_t vo_failures = 0;
   uint64_t rejected_keyframes = 0;  // updates the back-end refused
   uint64_t relocalizations = 0;     // lost frames found again against the whole map
+  uint64_t reanchored = 0;          // sharp frames with few map matches moved to a better pose
+  uint64_t reanchor_refused = 0;    // ... whose search found none better
   uint64_t revisits = 0;            // keyframes not made: the frame revisited an existing one
   uint64_t blurred = 0;             // frames below the blur gate
   uint64_t deferred_keyframes = 0;  // frames that needed a keyframe and were too blurred

@@ -9,6 +9,7 @@ add_library(rgbd_common
   logging.cpp
   map_query.cpp
   map_update.cpp
+  robot_description.cpp
   rigid_fit.cpp
   sharpness.cpp
   timing.cpp

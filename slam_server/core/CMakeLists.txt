@@ -21,6 +21,7 @@ set(RGBD_SLAM_FRONTEND_SOURCES
   keypoints.cpp
   loop_closer.cpp
   loop_detector.cpp
+  map_frame.cpp
   map_localizer.cpp
   place_recognition.cpp
   pose_refinement.cpp

@@ -1,4 +1,4 @@
-rgbd_add_test(common_test SOURCES common_test.cpp LIBS rgbd_common LABELS unit QUICK)
+rgbd_add_test(common_test SOURCES common_test.cpp robot_description_test.cpp LIBS rgbd_common LABELS unit QUICK)
 rgbd_add_test(sharpness_test SOURCES sharpness_test.cpp LIBS rgbd_common rgbd_sim LABELS unit QUICK)
 target_compile_definitions(common_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -10,6 +10,7 @@ target_compile_definitions(slam_core_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOU
 rgbd_add_test(slam_stages_test
   SOURCES tracker_test.cpp map_localizer_test.cpp keyframe_policy_test.cpp
           keyframe_builder_test.cpp loop_closer_test.cpp dense_alignment_test.cpp
+          map_frame_test.cpp
   LIBS rgbd_slam_core rgbd_sim rgbd_sources
   LABELS unit QUICK)
 target_compile_definitions(slam_stages_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

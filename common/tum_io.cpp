@@ -127,6 +127,27 @@ Result<Trajectory> read_trajectory(const std::string& path) {
   return trajectory;
 }
 
+Result<std::vector<AccelerometerSample>> read_accelerometer(const std::string& path) {
+  std::vector<AccelerometerSample> samples;
+  Status s = for_each_record(path, [&](int, const std::vector<std::string>& t) {
+    if (t.size() != 4) return Status::failure("expected 'timestamp ax ay az'");
+    auto stamp = parse_stamp(t[0]);
+    if (!stamp) return Status::failure(stamp.error());
+    AccelerometerSample sample;
+    sample.stamp_ns = *stamp;
+    for (int k = 0; k < 3; ++k) {
+      char* end = nullptr;
+      sample.specific_force[k] = std::strtod(t[k + 1].c_str(), &end);
+      if (end == t[k + 1].c_str() || *end != '\0' || !std::isfinite(sample.specific_force[k]))
+        return Status::failure("bad number '" + t[k + 1] + "'");
+    }
+    samples.push_back(sample);
+    return Status::success();
+  });
+  if (!s) return Result<std::vector<AccelerometerSample>>::failure(s.error());
+  return samples;
+}
+
 Status write_trajectory(const std::string& path, const Trajectory& trajectory,
                         const std::string& header_comment) {
   std::ostringstream out;

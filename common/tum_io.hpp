@@ -28,6 +28,14 @@ Result<std::vector<StampedFile>> read_file_list(const std::string& path);
 // Reads "timestamp tx ty tz qx qy qz qw" lines; quaternions are normalised.
 Result<Trajectory> read_trajectory(const std::string& path);
 
+// One line of accelerometer.txt: "timestamp ax ay az", m/s^2, in the
+// sensor's own axes.
+struct AccelerometerSample {
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d specific_force = Eigen::Vector3d::Zero();
+};
+Result<std::vector<AccelerometerSample>> read_accelerometer(const std::string& path);
+
 // Writes the trajectory in TUM format to a temporary file and renames it, so
 // a crash never leaves half a file behind.
 Status write_trajectory(const std::string& path, const Trajectory& trajectory,

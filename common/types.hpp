@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -20,6 +21,9 @@ struct RgbdFrame {
   cv::Mat depth;                          // CV_16UC1 raw sensor units, 0 = no measurement
   double depth_units_per_metre = 5000.0;  // raw depth value of 1 m
   float sharpness = 0.0f;                 // focus score (common/sharpness.hpp); 0 = not computed
+  // The accelerometer's specific force at the colour image's time, in the
+  // colour camera's axes (m/s^2; at rest it points up), when the source has one.
+  std::optional<Eigen::Vector3d> specific_force_cam;
 };
 
 // A camera pose at a time, in the TUM convention (camera in world).

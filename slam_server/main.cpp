@@ -14,6 +14,7 @@
 #include "common/allocator_tuning.hpp"
 #include "common/file_io.hpp"
 #include "common/logging.hpp"
+#include "common/robot_description.hpp"
 #include "common/sim/synthetic_source.hpp"
 #include "common/sources/prefetching_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
@@ -42,7 +43,32 @@ struct Options {
   bool dds = false;
   rgbd::slam::SlamNodeOptions node;
   std::string frames_qos = "replay";
+  std::string robot;  // robot description; empty: the dataset's robot.yaml, else hand-held
 };
+
+// The robot description: --robot, else the dataset folder's robot.yaml, else
+// a hand-held camera.
+rgbd::Result<rgbd::RobotDescription> resolve_robot(const Options& options) {
+  using R = rgbd::Result<rgbd::RobotDescription>;
+  auto log = rgbd::get_logger("slam_server");
+  if (!options.robot.empty()) {
+    auto robot = rgbd::RobotDescription::load(options.robot);
+    if (robot) log->info("robot: '{}' from {}", robot->name, options.robot);
+    return robot;
+  }
+  if (!options.dataset.empty()) {
+    auto found = rgbd::find_robot_description(options.dataset);
+    if (!found) return R::failure(found.error());
+    if (found->has_value()) {
+      log->info("robot: '{}' from the dataset's {}", (*found)->name, rgbd::kRobotDescriptionFile);
+      return std::move(**found);
+    }
+  }
+  log->info(
+      "robot: a hand-held camera (no robot description): map frame from an accelerometer "
+      "if the source has one, else the first camera frame");
+  return rgbd::RobotDescription{};
+}
 
 std::unique_ptr<rgbd::FrameSource> open_source(const Options& options, std::string* error) {
   if (!options.dataset.empty()) {
@@ -133,7 +159,7 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
 
 int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeline,
                   const std::string& origin) {
-  const rgbd::Trajectory trajectory = pipeline.trajectory();
+  const rgbd::Trajectory trajectory = pipeline.map_trajectory();
   if (auto written =
           rgbd::write_trajectory(options.trajectory, trajectory,
                                  origin + ", " + std::to_string(trajectory.size()) + " poses");
@@ -143,7 +169,8 @@ int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeli
   }
   if (!options.frontend_trajectory.empty()) {
     rgbd::Trajectory raw;
-    for (const auto& r : pipeline.frame_results()) raw.push_back({r.stamp_ns, r.T_world_cam});
+    for (const auto& r : pipeline.frame_results())
+      raw.push_back({r.stamp_ns, pipeline.map_frame().T_map_camera(r.T_world_cam)});
     if (auto written = rgbd::write_trajectory(options.frontend_trajectory, raw); !written)
       rgbd::get_logger("slam_server")->warn("{}", written.error());
   }
@@ -166,8 +193,14 @@ int write_outputs(const Options& options, const rgbd::slam::SlamPipeline& pipeli
     if (auto written = rgbd::write_file_atomically(options.frame_stats, csv); !written)
       rgbd::get_logger("slam_server")->warn("{}", written.error());
   }
+  const rgbd::slam::MapFrame& frame = pipeline.map_frame();
+  const Eigen::Vector3d up_in_world = frame.T_map_world().inverse().linear().col(2);
   rgbd::get_logger("slam_server")
-      ->info("trajectory: {} poses written to {}", trajectory.size(), options.trajectory);
+      ->info(
+          "trajectory: {} poses written to {}, the camera in the '{}' frame (gravity from {}; "
+          "its up in the first camera frame: {:.4f} {:.4f} {:.4f})",
+          trajectory.size(), options.trajectory, frame.robot().map_frame, frame.gravity_source(),
+          up_in_world.x(), up_in_world.y(), up_in_world.z());
   return 0;
 }
 
@@ -242,6 +275,9 @@ int main(int argc, char** argv) {
          "camera: auto (from the folder name), a preset (freiburg1, freiburg2, freiburg3, kinect, "
          "synthetic) or a YAML camera file")
       ->capture_default_str();
+  app.add_option("--robot", options.robot,
+                 "robot description (deploy/config/robots/*.yaml: the camera's mounting, gravity); "
+                 "default: the dataset folder's robot.yaml, else a hand-held camera");
   app.add_option("--frontend-trajectory", options.frontend_trajectory,
                  "also write the front-end's poses as estimated at the time (diagnosis)");
   app.add_option("--frame-stats", options.frame_stats,
@@ -311,6 +347,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "slam_server: %s\n", config.error().c_str());
     return 2;
   }
+  auto robot = resolve_robot(options);
+  if (!robot) {
+    std::fprintf(stderr, "slam_server: %s\n", robot.error().c_str());
+    return 2;
+  }
+  options.node.robot = *robot;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   if (options.dds) return run_dds(options, *config);
@@ -335,7 +377,7 @@ int main(int argc, char** argv) {
 
   // Per-frame results only when they are written out (a bounded dataset).
   const bool keep_results = !options.frontend_trajectory.empty() || !options.frame_stats.empty();
-  rgbd::slam::SlamPipeline pipeline(*config, camera, keep_results);
+  rgbd::slam::SlamPipeline pipeline(*config, camera, keep_results, *robot);
   uint64_t bad_frames = 0;
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
@@ -349,6 +391,12 @@ int main(int argc, char** argv) {
       continue;
     }
     const auto result = pipeline.process(item.frame);
+    if (!pipeline.map_frame_status()) {
+      std::fprintf(stderr, "slam_server: frame %llu refused: %s\n",
+                   static_cast<unsigned long long>(result.sequence),
+                   pipeline.map_frame_status().error().c_str());
+      return 2;
+    }
     if (result.status == rgbd::slam::TrackingStatus::kLost)
       log->warn("frame {} lost: {}", result.sequence, result.failure);
     const auto now = std::chrono::steady_clock::now();

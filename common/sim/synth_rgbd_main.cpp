@@ -3,11 +3,13 @@
 // server's offline mode read.
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "common/file_io.hpp"
 #include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_writer.hpp"
 
@@ -118,6 +120,13 @@ int main(int argc, char** argv) {
   size_t done = 0;
   rgbd::Status s = write_frames(**source, **writer, options.frames, quiet, done);
   if (s) s = (*writer)->finish((*source)->groundtruth());
+  // The mounting beside the frames: slam_server --dataset maps the folder
+  // in its gravity frame with no flags.
+  if (const auto robot = rgbd::SyntheticSource::robot(options.scene); s && robot)
+    s = rgbd::write_file_atomically(
+        (std::filesystem::path(out_dir) / rgbd::kRobotDescriptionFile).string(),
+        "# " + writer_options.description + ": the camera's mounting on the robot\n" +
+            robot->to_yaml());
   if (!s) {
     std::cerr << "\nsynth_rgbd: " << s.error() << "\n";
     return 1;

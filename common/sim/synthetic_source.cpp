@@ -15,6 +15,11 @@ std::vector<std::string> SyntheticSource::scene_names() {
   return {"desk", "rotation", "messor_tripod95", "messor_tripod45", "messor_crawl"};
 }
 
+std::optional<RobotDescription> SyntheticSource::robot(const std::string& scene) {
+  if (!walking_gait(scene)) return std::nullopt;
+  return walking_robot_description(kWalkCameraHeightM, kWalkTiltDeg);
+}
+
 size_t SyntheticSource::default_frames(const std::string& scene) {
   const std::optional<HexapodGait> gait = walking_gait(scene);
   if (!gait) return 300;

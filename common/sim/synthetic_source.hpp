@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/result.hpp"
+#include "common/robot_description.hpp"
 #include "common/sim/camera_path.hpp"
 #include "common/sim/sensor_effects.hpp"
 #include "common/sim/synthetic_scene.hpp"
@@ -71,6 +72,9 @@ class SyntheticSource : public FrameSource {
   // laps for the walking scenes (3062, 6463 and 9307 frames: 102, 215 and
   // 310 s, so that places are revisited twice); 300 for an unknown name.
   static size_t default_frames(const std::string& scene);
+  // The robot a scene's camera rides on (the walking scenes: Messor II's
+  // mounting, base level on average); nothing for the hand-held scenes.
+  static std::optional<RobotDescription> robot(const std::string& scene);
   // Laps in default_frames of a walking scene.
   static constexpr int kWalkDefaultLaps = 3;
 

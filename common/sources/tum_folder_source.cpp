@@ -10,6 +10,10 @@ namespace rgbd {
 
 namespace fs = std::filesystem;
 
+Eigen::Vector3d kinect_accelerometer_to_camera(const Eigen::Vector3d& a) {
+  return Eigen::Vector3d(-a.x(), -a.y(), a.z());
+}
+
 std::string camera_preset_for_folder(const std::string& folder) {
   const std::string name = fs::path(folder).lexically_normal().filename().string() + "/" +
                            fs::path(folder).lexically_normal().parent_path().filename().string();
@@ -63,6 +67,19 @@ Result<std::unique_ptr<TumFolderSource>> TumFolderSource::open(const std::string
     pair.has_depth = best_dt <= options.max_pair_dt_ns;
     source->pairs_.push_back(pair);
   }
+  const fs::path accelerometer = fs::path(folder) / "accelerometer.txt";
+  if (options.use_accelerometer && fs::is_regular_file(accelerometer)) {
+    auto samples = read_accelerometer(accelerometer.string());
+    if (!samples) return R::failure(samples.error());
+    for (AccelerometerSample& sample : *samples)
+      sample.specific_force = kinect_accelerometer_to_camera(sample.specific_force);
+    std::sort(samples->begin(), samples->end(),
+              [](const AccelerometerSample& a, const AccelerometerSample& b) {
+                return a.stamp_ns < b.stamp_ns;
+              });
+    source->accelerometer_ = std::move(*samples);
+    source->accelerometer_window_ns_ = options.accelerometer_window_ns;
+  }
   return source;
 }
 
@@ -88,6 +105,17 @@ SourceItem TumFolderSource::next() {
   if (frame.color.empty()) return SourceItem::bad("cannot read colour image '" + color_path + "'");
   if (frame.depth.empty() || frame.depth.type() != CV_16UC1)
     return SourceItem::bad("cannot read 16-bit depth image '" + depth_path + "'");
+  if (!accelerometer_.empty()) {
+    auto it = std::lower_bound(
+        accelerometer_.begin(), accelerometer_.end(), frame.stamp_ns - accelerometer_window_ns_,
+        [](const AccelerometerSample& a, int64_t stamp) { return a.stamp_ns < stamp; });
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (; it != accelerometer_.end() && it->stamp_ns <= frame.stamp_ns + accelerometer_window_ns_;
+         ++it, ++n)
+      sum += it->specific_force;
+    if (n > 0) frame.specific_force_cam = sum / n;
+  }
   if (frame.color.cols != camera_.width || frame.color.rows != camera_.height ||
       frame.depth.size() != frame.color.size())
     return SourceItem::bad("image size of frame " + format_stamp(frame.stamp_ns) +
@@ -96,7 +124,11 @@ SourceItem TumFolderSource::next() {
 }
 
 std::string TumFolderSource::describe() const {
-  return "TUM folder '" + folder_ + "' (" + std::to_string(pairs_.size()) + " frames)";
+  return "TUM folder '" + folder_ + "' (" + std::to_string(pairs_.size()) + " frames" +
+         (accelerometer_.empty()
+              ? std::string()
+              : ", " + std::to_string(accelerometer_.size()) + " accelerometer samples") +
+         ")";
 }
 
 }  // namespace rgbd

@@ -18,6 +18,10 @@ class TumFolderSource : public FrameSource {
   struct Options {
     std::string camera_preset = "auto";  // "auto": freiburgN from the folder name, else kinect
     int64_t max_pair_dt_ns = 20'000'000;
+    // accelerometer.txt, when the folder has one: each frame gets the mean
+    // of the samples within this many ns of its colour stamp.
+    bool use_accelerometer = true;
+    int64_t accelerometer_window_ns = 16'666'667;
   };
 
   // Fails with a clear reason when the folder or its lists are missing or bad.
@@ -30,6 +34,8 @@ class TumFolderSource : public FrameSource {
   SourceItem next() override;
   const CameraIntrinsics& camera() const override { return camera_; }
   std::optional<size_t> size_hint() const override { return pairs_.size(); }
+  // Samples read from accelerometer.txt (0 without one).
+  size_t accelerometer_samples() const { return accelerometer_.size(); }
   std::string describe() const override;
 
   // Colour/depth pairs in order; depth index -1 where none is near enough.
@@ -47,7 +53,16 @@ class TumFolderSource : public FrameSource {
   CameraIntrinsics camera_;
   std::vector<Pair> pairs_;
   size_t next_index_ = 0;
+  std::vector<AccelerometerSample> accelerometer_;  // by time, in the colour camera's axes
+  int64_t accelerometer_window_ns_ = 0;
 };
+
+// TUM's accelerometer.txt holds the Kinect's accelerometer in its own axes:
+// x left, y up, z ahead of the colour camera (180 deg about the optical
+// axis from the camera's x right, y down). Of the eight sign choices, this
+// one, a rotation, agrees best with the ground truth's up on fr1_xyz frames
+// 0-199 (mean 5.1 deg; the next best, a mirror, 6.5 deg).
+Eigen::Vector3d kinect_accelerometer_to_camera(const Eigen::Vector3d& a);
 
 // The preset a TUM folder's name implies ("...freiburg2..." -> freiburg2), or
 // "kinect" when it names none.

@@ -28,7 +28,7 @@ Pose make_pose(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
 }  // namespace
 
 SlamPipeline::SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera,
-                           bool keep_frame_results)
+                           bool keep_frame_results, RobotDescription robot)
     : config_(config.frontend),
       rng_(config.frontend.seed),
       tracker_(tracker_config(config.frontend), camera, timings_),
@@ -41,6 +41,7 @@ SlamPipeline::SlamPipeline(const SlamConfig& config, const CameraIntrinsics& cam
           config.frontend.seed, [this] { return backend_.latest(); },
           [this](LoopConstraint loop) { return backend_.submit_loop(std::move(loop)); }),
       dense_(config.frontend.dense, camera),
+      map_frame_(std::move(robot)),
       keep_frame_results_(keep_frame_results) {}
 
 SlamPipeline::~SlamPipeline() {
@@ -57,6 +58,14 @@ FrameResult SlamPipeline::process(const RgbdFrame& frame) {
     out = track_frame(frame);
   }
   hand_over(out);
+  if (out.result.status != TrackingStatus::kLost) {
+    if (Status up =
+            map_frame_.observe(frame.stamp_ns, out.result.T_world_cam, frame.specific_force_cam);
+        !up) {
+      ++counters_.gravity_refused;
+      if (map_frame_status_) map_frame_status_ = up;
+    }
+  }
   count(out.result);
   record_pose(out.result);
   if (keep_frame_results_) results_.push_back(out.result);
@@ -430,6 +439,12 @@ Trajectory SlamPipeline::trajectory() const {
                                               make_pose(p.q_kf_cam, p.t_kf_cam),
                                               make_pose(p.q_world_cam, p.t_world_cam))});
   }
+  return trajectory;
+}
+
+Trajectory SlamPipeline::map_trajectory() const {
+  Trajectory trajectory = this->trajectory();
+  for (StampedPose& p : trajectory) p.T_world_cam = map_frame_.T_map_camera(p.T_world_cam);
   return trajectory;
 }
 

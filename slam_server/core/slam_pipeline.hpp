@@ -18,6 +18,7 @@
 #include "slam_server/core/keyframe_builder.hpp"
 #include "slam_server/core/keyframe_policy.hpp"
 #include "slam_server/core/loop_closer.hpp"
+#include "slam_server/core/map_frame.hpp"
 #include "slam_server/core/map_localizer.hpp"
 #include "slam_server/core/slam_config.hpp"
 #include "slam_server/core/tracker.hpp"
@@ -44,8 +45,9 @@ struct PipelineCounters {
   uint64_t deferred_keyframes = 0;  // frames that needed a keyframe and were too blurred
   uint64_t loop_closures = 0;       // loops closed by appearance (the loop closer's thread)
   uint64_t snapshots_applied = 0;
-  uint64_t dense_refined = 0;  // frames whose pose the dense alignment refined
-  uint64_t dense_refused = 0;  // dense alignments refused (the feature pose stays)
+  uint64_t dense_refined = 0;    // frames whose pose the dense alignment refined
+  uint64_t dense_refused = 0;    // dense alignments refused (the feature pose stays)
+  uint64_t gravity_refused = 0;  // frames whose accelerometer contradicted the mounting
 };
 
 // The SLAM pipeline (DESIGN.md, "Stages of the SLAM server"): on the
@@ -60,8 +62,10 @@ class SlamPipeline {
   // keep_frame_results: also keep every FrameResult (frame_results(), for
   // per-frame statistics); off, only the compact pose record per frame stays
   // (about 130 bytes instead of 350 for a long-running server).
+  // robot: where the camera sits on the robot, for the map frame (default:
+  // a hand-held camera, the map frame is the first camera frame).
   SlamPipeline(const SlamConfig& config, const CameraIntrinsics& camera,
-               bool keep_frame_results = false);
+               bool keep_frame_results = false, RobotDescription robot = RobotDescription{});
   ~SlamPipeline();
   SlamPipeline(const SlamPipeline&) = delete;
   SlamPipeline& operator=(const SlamPipeline&) = delete;
@@ -74,6 +78,14 @@ class SlamPipeline {
 
   // Poses of every processed frame with the newest optimized keyframes.
   Trajectory trajectory() const;
+  // The same poses in the map frame (the camera in `map`, gravity up where
+  // known): what the server writes and publishes.
+  Trajectory map_trajectory() const;
+  // The map frame (T_map_world) as estimated so far.
+  const MapFrame& map_frame() const { return map_frame_; }
+  // The first refusal of the map frame (an accelerometer contradicting the
+  // mounting), or success.
+  const Status& map_frame_status() const { return map_frame_status_; }
   // One frame's pose with the newest optimized keyframes (what trajectory()
   // holds for it), for publishing while the run goes on.
   Pose optimized_pose(const FrameResult& result) const;
@@ -167,6 +179,9 @@ class SlamPipeline {
   std::optional<DenseMeasurement> dense_measurement_;
   // The newest keyframes' dense references (revisits go back to older ones).
   std::map<KeyframeId, DenseReference> dense_references_;
+
+  MapFrame map_frame_;
+  Status map_frame_status_ = Status::success();
 
   bool keep_frame_results_;
   std::deque<FramePose> poses_;  // a deque: no doubling reserve over hours of frames

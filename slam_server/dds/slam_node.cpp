@@ -87,6 +87,9 @@ struct SlamNode::Impl {
   std::optional<rgbd_msg::EndOfStream> eos;
   std::map<int64_t, int64_t> keyframe_stamps;  // keyframe id -> frame stamp
   uint64_t published_graph_version = 0;
+  bool map_frame_settled = false;
+  uint64_t map_frame_epoch = 0;  // added to graph versions once the map frame settled
+  bool map_frame_refusal_logged = false;
   uint64_t frames_consumed = 0;
 
   uint64_t liveliness_lost_seen = 0;
@@ -196,19 +199,24 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
     const CameraIntrinsics& camera = *intake.camera();
     log->info("stream starts at frame {}: {}x{} fx {} fy {} cx {} cy {}", seq, camera.width,
               camera.height, camera.fx, camera.fy, camera.cx, camera.cy);
-    pipeline = std::make_unique<SlamPipeline>(config, camera);
+    pipeline = std::make_unique<SlamPipeline>(config, camera, false, options.robot);
   }
   const FrameResult result = [&] {
     ScopedTimer t(timings, "slam");
     return pipeline->process(*frame);
   }();
   if (result.status == TrackingStatus::kLost) log->warn("frame {} lost: {}", seq, result.failure);
+  const MapFrame& map_frame = pipeline->map_frame();
+  if (!pipeline->map_frame_status() && !map_frame_refusal_logged) {
+    log->error("the map frame refuses this robot: {}", pipeline->map_frame_status().error());
+    map_frame_refusal_logged = true;
+  }
 
   ScopedTimer t(timings, "publish");
   PoseRecord pose;
   pose.seq = seq;
   pose.stamp_ns = result.stamp_ns;
-  pose.T_world_cam = pipeline->optimized_pose(result);
+  pose.T_world_cam = map_frame.T_map_camera(pipeline->optimized_pose(result));
   pose.state = to_state(result.status);
   pose.keyframe_id = static_cast<int64_t>(result.reference_keyframe);
   pose.map_matches = static_cast<uint32_t>(result.map_matches < 0 ? 0 : result.map_matches);
@@ -220,7 +228,7 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
   if (result.is_keyframe) {
     KeyframeRecord keyframe;
     keyframe.id = static_cast<int64_t>(result.reference_keyframe);
-    keyframe.T_world_cam = result.T_world_cam;
+    keyframe.T_world_cam = map_frame.T_map_camera(result.T_world_cam);
     keyframe.frame = std::move(*encoded);
     keyframe_stamps[keyframe.id] = keyframe.frame.stamp_ns;
     if (Status s = keyframes->publish(dds::to_msg(keyframe)); s) {
@@ -230,7 +238,14 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
     }
   }
   publish_ack(seq, true, stream_id);
-  publish_graph_if_new(false);
+  // Up settled: the keyframes published in the provisional frame move.
+  const bool frame_settled = map_frame.settled() && !map_frame_settled;
+  if (frame_settled) {
+    map_frame_settled = true;
+    ++map_frame_epoch;
+    log->info("map frame settled: gravity from {}", map_frame.gravity_source());
+  }
+  publish_graph_if_new(frame_settled);
 }
 
 void SlamNode::Impl::watch_agent_liveliness() {
@@ -251,14 +266,16 @@ void SlamNode::Impl::publish_graph_if_new(bool force) {
   if (!snapshot || snapshot->T_world_kf.empty()) return;
   if (!force && snapshot->version <= published_graph_version) return;
   GraphRecord record;
-  record.version = snapshot->version;
+  // Later than any graph of the provisional map frame.
+  record.version = snapshot->version + map_frame_epoch;
+  const Pose& T_map_world = pipeline->map_frame().T_map_world();
   record.stamp_ns = unix_time_ns();
   record.keyframes.reserve(snapshot->T_world_kf.size());
   for (const auto& [id, T_world_kf] : snapshot->T_world_kf) {
     const auto kf_id = static_cast<int64_t>(id);
     auto stamp = keyframe_stamps.find(kf_id);
     record.keyframes.push_back(
-        {kf_id, stamp == keyframe_stamps.end() ? 0 : stamp->second, T_world_kf});
+        {kf_id, stamp == keyframe_stamps.end() ? 0 : stamp->second, T_map_world * T_world_kf});
   }
   if (Status s = graph->publish(dds::to_msg(record)); s) {
     ++counters.graphs_published;

@@ -8,6 +8,7 @@
 
 #include "common/process_status.hpp"
 #include "common/result.hpp"
+#include "common/robot_description.hpp"
 #include "common/timing.hpp"
 #include "common/types.hpp"
 #include "slam_server/core/slam_config.hpp"
@@ -35,6 +36,8 @@ struct SlamNodeOptions {
   // Tests only: lossy UDP instead of the profile's transports
   // (dds::ParticipantOptions::test_loss_percent).
   std::optional<double> dds_test_loss_percent;
+  // Where the camera sits on the robot: the map frame of everything published.
+  RobotDescription robot;
 };
 
 // Counters of a node run; also what goes on slam/status.

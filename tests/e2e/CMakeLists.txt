@@ -13,6 +13,7 @@ rgbd_add_test(slam_server_cli_test
   LIBS rgbd_common
   LABELS e2e)
 add_dependencies(slam_server_cli_test slam_server slam_eval)
+target_compile_definitions(slam_server_cli_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # sensor_agent -> slam_server over DDS as two real processes (one host).
 rgbd_add_test(pipeline_replay_test

@@ -92,4 +92,51 @@ TEST(SlamServerCli, BrokenFrameIsSkippedAndCounted) {
   fs::remove_all(dir);
 }
 
+// The description in the dataset folder places the map; --robot overrides
+// it; a bad one, or an accelerometer that contradicts it, is refused.
+TEST(SlamServerCli, TheDatasetsRobotDescriptionGivesTheMapFrame) {
+  RGBD_REQUIRE_DATA("rgbd_dataset_freiburg1_xyz/rgb.txt");
+  const fs::path dir = fs::temp_directory_path() / ("slam_cli_robot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  make_small_dataset(dir, 6);
+  const std::string robots = std::string(RGBD_SOURCE_DIR) + "/deploy/config/robots/";
+  fs::copy_file(robots + "messor2.yaml", dir / "robot.yaml");
+  const fs::path trajectory = dir / "trajectory.txt";
+  const std::string args = "--dataset " + dir.string() + " --trajectory " + trajectory.string();
+
+  CommandResult run = run_command(args);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("robot: 'messor2' from the dataset's robot.yaml"), std::string::npos)
+      << run.output;
+  auto poses = rgbd::read_trajectory(trajectory.string());
+  ASSERT_TRUE(poses.ok() && !poses->empty());
+  // The first camera, before up has averaged over any motion: the mounting.
+  EXPECT_NEAR(poses->front().T_world_cam.translation().z(), 0.40, 0.01);
+
+  run = run_command(args + " --robot " + robots + "handheld.yaml");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  poses = rgbd::read_trajectory(trajectory.string());
+  ASSERT_TRUE(poses.ok() && !poses->empty());
+  EXPECT_TRUE(poses->front().T_world_cam.isApprox(rgbd::Pose::Identity(), 1e-9));
+
+  // The Kinect's accelerometer says up is ahead of the camera: 110 deg from
+  // where the mounting puts it.
+  std::ofstream accelerometer(dir / "accelerometer.txt");
+  auto colors = rgbd::read_file_list((dir / "rgb.txt").string());
+  for (const auto& c : *colors) accelerometer << rgbd::format_stamp(c.stamp_ns) << " 0 0 9.8\n";
+  accelerometer.close();
+  run = run_command(args);
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("deg from the mounting's (robot 'messor2' allows 10 deg)"),
+            std::string::npos)
+      << run.output;
+
+  std::ofstream(dir / "robot.yaml", std::ios::trunc)
+      << "mounting: {rotation: [[1, 0, 0], [0, 1, 0], [0, 0, 2]]}\n";
+  run = run_command(args);
+  EXPECT_EQ(run.exit_code, 2) << run.output;
+  EXPECT_NE(run.output.find("mounting.rotation: not a rotation"), std::string::npos) << run.output;
+  fs::remove_all(dir);
+}
+
 }  // namespace

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "common/codecs/encoded_frame.hpp"
@@ -22,6 +23,11 @@ struct PoseRecord {
   TrackingState state = TrackingState::kLost;
   int64_t keyframe_id = -1;  // -1 before the first keyframe
   uint32_t map_matches = 0;
+  // T_world_cam is the camera in frame_id (T_map_camera); T_map_base the
+  // robot's base there. gravity_aligned: z of frame_id is up.
+  Pose T_map_base = Pose::Identity();
+  std::string frame_id = "map";
+  bool gravity_aligned = false;
 };
 
 // A keyframe with the agent's compressed frame, bytes unchanged.

@@ -65,6 +65,7 @@ void top_fields(Visitor& v, AgentConfig& c) {
   v.field("start_frame", c.start_frame);
   v.field("loop", c.loop);
   v.field("record", c.record);
+  v.field("robot", c.robot);
 }
 
 // Collects range errors under the same "section.key: must be ..." wording

@@ -77,6 +77,10 @@ struct AgentConfig {
   uint64_t start_frame = 0;
   bool loop = false;   // start the source again at its end (not for a device)
   std::string record;  // write what is sent to this recording file; "" = off
+  // The robot description sent with every frame (deploy/config/robots/*.yaml);
+  // "" = the source's own (a TUM folder's robot.yaml, a synthetic walking
+  // scene's mounting), else none.
+  std::string robot;
 
   struct Dds {
     std::string xml;  // "" = the repository's deploy/dds/one_host.xml

@@ -82,6 +82,10 @@ int main(int argc, char** argv) {
   auto* o_quality =
       app.add_option("--jpeg-quality", cli.jpeg_quality, "colour JPEG quality 1..100");
   auto* o_record = app.add_option("--record", cli.record, "write what is sent to this recording");
+  auto* o_robot = app.add_option("--robot", cli.robot,
+                                 "robot description sent with the frames (deploy/config/robots/"
+                                 "*.yaml); default: the TUM folder's robot.yaml, the synthetic "
+                                 "walking scene's mounting");
   auto* o_max = app.add_option("--max-frames", cli.max_frames, "stop after N frames (0 = all)");
   auto* o_start = app.add_option("--start-frame", cli.start_frame,
                                  "skip the source's first N frames (resume a replay)");
@@ -139,6 +143,7 @@ int main(int argc, char** argv) {
   if (given(o_codec)) config.depth_codec = cli.depth_codec;
   if (given(o_quality)) config.jpeg_quality = cli.jpeg_quality;
   if (given(o_record)) config.record = cli.record;
+  if (given(o_robot)) config.robot = cli.robot;
   if (given(o_max)) config.max_frames = cli.max_frames;
   if (given(o_start)) config.start_frame = cli.start_frame;
   if (given(o_loop)) config.loop = cli.loop;

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "common/logging.hpp"
+#include "common/robot_description.hpp"
 #include "common/sharpness.hpp"
 #include "common/sim/synthetic_source.hpp"
 #include "common/sources/tum_folder_source.hpp"
@@ -176,6 +177,7 @@ ProducedItem FrameProducer::next(StageTimings& timings) {
     item.frame.stamp_ns += stamp_offset_ns_;
     item.frame.depth_stamp_ns += stamp_offset_ns_;
     item.frame.sequence = next_sequence_++;
+    if (mounting_) item.frame.mounting = mounting_;
     return item;
   }
 }
@@ -288,8 +290,28 @@ Result<std::unique_ptr<FrameProducer>> open_producer(const AgentConfig& config) 
   }
   auto first = open();
   if (!first) return R::failure(first.error());
-  return make_encoding_producer(loop ? open : nullptr, std::move(first.value()), encoding,
-                                camera_id, loop);
+  // The robot the camera rides on: the configured description, else the
+  // folder's or the scene's own.
+  std::optional<RobotDescription> robot;
+  if (!config.robot.empty()) {
+    auto loaded = RobotDescription::load(config.robot);
+    if (!loaded) return R::failure(loaded.error());
+    robot = *loaded;
+  } else if (spec.kind == SourceSpec::Kind::kTumFolder) {
+    auto found = find_robot_description(spec.argument);
+    if (!found) return R::failure(found.error());
+    robot = *found;
+  } else if (spec.kind == SourceSpec::Kind::kSynthetic) {
+    robot = SyntheticSource::robot(spec.argument);
+  }
+  auto producer = make_encoding_producer(loop ? open : nullptr, std::move(first.value()), encoding,
+                                         camera_id, loop);
+  if (robot) {
+    logger()->info("robot '{}': the camera's mounting goes with every frame", robot->name);
+    producer->set_mounting(
+        codec::EncodedFrame::Mounting{robot->T_base_camera, robot->gravity_from_mounting});
+  }
+  return producer;
 }
 
 }  // namespace rgbd::agent

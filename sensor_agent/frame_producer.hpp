@@ -36,6 +36,10 @@ class FrameProducer {
   virtual std::optional<size_t> size_hint() const = 0;
   // The camera id the frames carry.
   virtual const std::string& camera_id() const = 0;
+  // The robot's mounting every frame carries from now on (nothing: none).
+  void set_mounting(std::optional<codec::EncodedFrame::Mounting> mounting) {
+    mounting_ = std::move(mounting);
+  }
 
  protected:
   // The next frame of the current pass, its `sequence` and stamps as the
@@ -47,6 +51,7 @@ class FrameProducer {
 
  private:
   uint64_t next_sequence_ = 0;
+  std::optional<codec::EncodedFrame::Mounting> mounting_;
   // Loop bookkeeping: stamps of the current pass and the offset added to them.
   int64_t stamp_offset_ns_ = 0;
   std::optional<int64_t> pass_first_stamp_;

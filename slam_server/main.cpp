@@ -347,12 +347,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "slam_server: %s\n", config.error().c_str());
     return 2;
   }
-  auto robot = resolve_robot(options);
-  if (!robot) {
-    std::fprintf(stderr, "slam_server: %s\n", robot.error().c_str());
-    return 2;
+  // Over DDS without --robot, the agent's description (sent with its frames) wins.
+  if (!options.dds || !options.robot.empty()) {
+    auto robot = resolve_robot(options);
+    if (!robot) {
+      std::fprintf(stderr, "slam_server: %s\n", robot.error().c_str());
+      return 2;
+    }
+    options.node.robot = *robot;
   }
-  options.node.robot = *robot;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   if (options.dds) return run_dds(options, *config);
@@ -377,7 +380,8 @@ int main(int argc, char** argv) {
 
   // Per-frame results only when they are written out (a bounded dataset).
   const bool keep_results = !options.frontend_trajectory.empty() || !options.frame_stats.empty();
-  rgbd::slam::SlamPipeline pipeline(*config, camera, keep_results, *robot);
+  rgbd::slam::SlamPipeline pipeline(*config, camera, keep_results,
+                                    options.node.robot.value_or(rgbd::RobotDescription{}));
   uint64_t bad_frames = 0;
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;

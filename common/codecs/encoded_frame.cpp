@@ -20,6 +20,7 @@ Result<EncodedFrame> encode_frame(const RgbdFrame& frame, const CameraIntrinsics
   out.stamp_ns = frame.stamp_ns;
   out.depth_stamp_ns = frame.depth_stamp_ns;
   out.sharpness = frame.sharpness;
+  out.specific_force_cam = frame.specific_force_cam;
   out.camera_id = camera_id;
   out.camera = camera;
   out.camera.depth_units_per_metre = frame.depth_units_per_metre;
@@ -47,6 +48,7 @@ Result<RgbdFrame> decode_frame(const EncodedFrame& encoded, DecodeFailure* failu
   frame.stamp_ns = encoded.stamp_ns;
   frame.depth_stamp_ns = encoded.depth_stamp_ns;
   frame.sharpness = encoded.sharpness;
+  frame.specific_force_cam = encoded.specific_force_cam;
   frame.depth_units_per_metre = encoded.camera.depth_units_per_metre;
   auto color = decode_color(encoded.color.data(), encoded.color.size(), encoded.color_codec,
                             encoded.camera.width, encoded.camera.height);

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,19 @@ struct EncodedFrame {
   std::vector<uint8_t> depth;
   float sharpness = 0.0f;  // the agent's score; higher is sharper, 0 = not computed
   uint64_t stream_id = 0;  // the agent run that sent it (0 = not from the wire)
+  // The accelerometer's specific force at the colour image's time, in the
+  // colour camera's axes (m/s^2), when the source has one.
+  std::optional<Eigen::Vector3d> specific_force_cam;
+  // What the agent knows of its robot (its robot description): where the
+  // camera sits on the base, and whether the base stands level.
+  struct Mounting {
+    Pose T_base_camera = Pose::Identity();
+    bool gravity_from_mounting = false;
+  };
+  std::optional<Mounting> mounting;
+  // Set by the wire's conversion when the message's mounting was unusable
+  // (the reason); the frame intake refuses such a frame.
+  std::string mounting_error;
 };
 
 struct FrameEncoding {

@@ -5,6 +5,8 @@
 #include <utility>
 #include <vector>
 
+#include "common/dds/slam_messages.hpp"
+
 namespace rgbd::dds {
 
 rgbd_msg::CameraIntrinsics to_msg(const CameraIntrinsics& camera) {
@@ -91,6 +93,17 @@ rgbd_msg::RgbdFrame frame_to_msg(Frame&& frame) {
   msg.depth(std::forward<Frame>(frame).depth);
   msg.sharpness(frame.sharpness);
   msg.stream_id(frame.stream_id);
+  msg.has_accel(frame.specific_force_cam.has_value());
+  if (frame.specific_force_cam) {
+    msg.accel().x(frame.specific_force_cam->x());
+    msg.accel().y(frame.specific_force_cam->y());
+    msg.accel().z(frame.specific_force_cam->z());
+  }
+  msg.has_mounting(frame.mounting.has_value());
+  if (frame.mounting) {
+    msg.T_base_camera(to_msg(frame.mounting->T_base_camera));
+    msg.gravity_from_mounting(frame.mounting->gravity_from_mounting);
+  }
   return msg;
 }
 
@@ -112,6 +125,15 @@ Result<codec::EncodedFrame> frame_from_msg(Msg&& msg) {
   frame.depth = std::forward<Msg>(msg).depth();
   frame.sharpness = msg.sharpness();
   frame.stream_id = msg.stream_id();
+  if (msg.has_accel())
+    frame.specific_force_cam = Eigen::Vector3d(msg.accel().x(), msg.accel().y(), msg.accel().z());
+  if (msg.has_mounting()) {
+    auto pose = from_msg(msg.T_base_camera());
+    if (pose)
+      frame.mounting = codec::EncodedFrame::Mounting{*pose, msg.gravity_from_mounting()};
+    else
+      frame.mounting_error = "mounting: " + pose.error();
+  }
   return frame;
 }
 

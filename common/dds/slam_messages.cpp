@@ -82,6 +82,9 @@ rgbd_msg::TrackedPose to_msg(const PoseRecord& pose) {
   msg.status(to_msg(pose.state));
   msg.keyframe_id(pose.keyframe_id);
   msg.map_matches(pose.map_matches);
+  msg.base_pose(to_msg(pose.T_map_base));
+  msg.frame_id(pose.frame_id);
+  msg.gravity_aligned(pose.gravity_aligned);
   return msg;
 }
 
@@ -97,6 +100,11 @@ Result<PoseRecord> from_msg(const rgbd_msg::TrackedPose& msg) {
   record.state = *state;
   record.keyframe_id = msg.keyframe_id();
   record.map_matches = msg.map_matches();
+  auto base = from_msg(msg.base_pose());
+  if (!base) return Result<PoseRecord>::failure("base pose: " + base.error());
+  record.T_map_base = *base;
+  record.frame_id = msg.frame_id();
+  record.gravity_aligned = msg.gravity_aligned();
   return record;
 }
 

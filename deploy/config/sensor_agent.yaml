@@ -28,6 +28,7 @@ max_frames: 0         # stop after this many frames sent; 0 = until the source e
 start_frame: 0        # skip the source's first n frames (resume a replay); the first sent has seq n
 loop: false           # start the source again at its end (stamps keep rising); not for a device
 record: ""            # write exactly what is sent to this recording file; "" = off
+robot: ""             # robot description sent with the frames (deploy/config/robots/*.yaml); "" = the source's robot.yaml or scene, else none
 
 dds:
   xml: ""               # "" = this checkout's deploy/dds/one_host.xml

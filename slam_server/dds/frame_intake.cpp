@@ -67,6 +67,12 @@ Result<RgbdFrame> FrameIntake::admit(const codec::EncodedFrame& frame, Rejection
     return refuse(reject::kCameraChanged, which + "intrinsics differ from the stream's first frame",
                   rejection);
   }
+  if (!frame.mounting_error.empty())
+    return refuse(reject::kBadMounting, which + frame.mounting_error, rejection);
+  if (frame.specific_force_cam &&
+      (!frame.specific_force_cam->allFinite() || frame.specific_force_cam->norm() > 1000.0))
+    return refuse(reject::kBadAccelerometer,
+                  which + "accelerometer reading not finite or above 1000 m/s^2", rejection);
   codec::DecodeFailure part = codec::DecodeFailure::kNone;
   auto decoded = codec::decode_frame(frame, &part);
   if (!decoded) {

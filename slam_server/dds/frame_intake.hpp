@@ -24,6 +24,9 @@ inline constexpr const char* kOutOfOrderSeq = "out_of_order_seq";
 inline constexpr const char* kCorruptColor = "corrupt_color";
 inline constexpr const char* kCorruptDepth = "corrupt_depth";
 inline constexpr const char* kStaleStream = "stale_stream";  // from an agent run that was replaced
+inline constexpr const char* kBadMounting = "bad_mounting";  // the robot's mounting is unusable
+inline constexpr const char* kBadAccelerometer =
+    "bad_accelerometer";  // not finite, or > 1000 m/s^2
 }  // namespace reject
 
 // The gate between the wire and the SLAM core: checks the sequence number

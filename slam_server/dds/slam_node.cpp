@@ -199,7 +199,20 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
     const CameraIntrinsics& camera = *intake.camera();
     log->info("stream starts at frame {}: {}x{} fx {} fy {} cx {} cy {}", seq, camera.width,
               camera.height, camera.fx, camera.fy, camera.cx, camera.cy);
-    pipeline = std::make_unique<SlamPipeline>(config, camera, false, options.robot);
+    RobotDescription robot;
+    if (options.robot) {
+      robot = *options.robot;
+    } else if (encoded->mounting) {
+      robot.name = "the agent's";
+      robot.T_base_camera = encoded->mounting->T_base_camera;
+      robot.gravity_from_mounting = encoded->mounting->gravity_from_mounting;
+    }
+    log->info("map frame: robot '{}' ({}), gravity from the {}", robot.name,
+              options.robot       ? "--robot"
+              : encoded->mounting ? "sent by the agent"
+                                  : "hand-held",
+              robot.gravity_from_mounting ? "mounting" : "accelerometer, if any");
+    pipeline = std::make_unique<SlamPipeline>(config, camera, false, std::move(robot));
   }
   const FrameResult result = [&] {
     ScopedTimer t(timings, "slam");
@@ -216,7 +229,11 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
   PoseRecord pose;
   pose.seq = seq;
   pose.stamp_ns = result.stamp_ns;
-  pose.T_world_cam = map_frame.T_map_camera(pipeline->optimized_pose(result));
+  const Pose T_world_cam = pipeline->optimized_pose(result);
+  pose.T_world_cam = map_frame.T_map_camera(T_world_cam);
+  pose.T_map_base = map_frame.T_map_base(T_world_cam);
+  pose.frame_id = map_frame.robot().map_frame;
+  pose.gravity_aligned = map_frame.gravity_aligned();
   pose.state = to_state(result.status);
   pose.keyframe_id = static_cast<int64_t>(result.reference_keyframe);
   pose.map_matches = static_cast<uint32_t>(result.map_matches < 0 ? 0 : result.map_matches);

@@ -36,8 +36,10 @@ struct SlamNodeOptions {
   // Tests only: lossy UDP instead of the profile's transports
   // (dds::ParticipantOptions::test_loss_percent).
   std::optional<double> dds_test_loss_percent;
-  // Where the camera sits on the robot: the map frame of everything published.
-  RobotDescription robot;
+  // Where the camera sits on the robot: the map frame of everything
+  // published. Nothing: the agent's (sent with its frames), else a hand-held
+  // camera.
+  std::optional<RobotDescription> robot;
 };
 
 // Counters of a node run; also what goes on slam/status.

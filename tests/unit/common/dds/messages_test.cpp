@@ -62,6 +62,47 @@ TEST(WireMessages, FrameRoundTripIsExact) {
   }
 }
 
+TEST(WireMessages, TheAccelerometerAndTheRobotsMountingRoundTripExactly) {
+  codec::EncodedFrame in = sample_frame();
+  auto bare = from_msg(to_msg(in));
+  ASSERT_TRUE(bare.ok()) << bare.error();
+  EXPECT_FALSE(bare->specific_force_cam.has_value());
+  EXPECT_FALSE(bare->mounting.has_value());
+
+  in.specific_force_cam = Eigen::Vector3d(0.125, -9.75, 1.5);
+  in.mounting = codec::EncodedFrame::Mounting{sample_pose(), true};
+  auto out = from_msg(to_msg(in));
+  ASSERT_TRUE(out.ok()) << out.error();
+  ASSERT_TRUE(out->specific_force_cam.has_value());
+  EXPECT_EQ(*out->specific_force_cam, *in.specific_force_cam);
+  ASSERT_TRUE(out->mounting.has_value());
+  EXPECT_TRUE(out->mounting->T_base_camera.isApprox(in.mounting->T_base_camera, 1e-12));
+  EXPECT_TRUE(out->mounting->gravity_from_mounting);
+  EXPECT_TRUE(out->mounting_error.empty());
+
+  // A broken mounting on the wire is not taken; the reason stays for the intake.
+  rgbd_msg::RgbdFrame msg = to_msg(in);
+  msg.T_base_camera().orientation().w(3.0);
+  auto broken = from_msg(msg);
+  ASSERT_TRUE(broken.ok()) << broken.error();
+  EXPECT_FALSE(broken->mounting.has_value());
+  EXPECT_NE(broken->mounting_error.find("not unit length"), std::string::npos)
+      << broken->mounting_error;
+}
+
+TEST(WireMessages, ThePoseNamesItsFrameAndCarriesTheBase) {
+  PoseRecord pose;
+  pose.T_world_cam = sample_pose();
+  pose.T_map_base = sample_pose().inverse();
+  pose.frame_id = "odom_map";
+  pose.gravity_aligned = true;
+  auto p = from_msg(to_msg(pose));
+  ASSERT_TRUE(p.ok()) << p.error();
+  EXPECT_EQ(p->frame_id, "odom_map");
+  EXPECT_TRUE(p->gravity_aligned);
+  EXPECT_TRUE(p->T_map_base.isApprox(pose.T_map_base, 1e-12));
+}
+
 TEST(WireMessages, FrameWithUnknownCodecIsRefused) {
   rgbd_msg::RgbdFrame msg = to_msg(sample_frame());
   msg.depth_codec(rgbd_msg::DEPTH_CODEC_RVL_ZSTD);  // in the contract, not in this build

@@ -52,6 +52,29 @@ TEST(FrameIntake, AcceptsGoodFramesAndDecodesDepthExactly) {
   EXPECT_EQ(intake.missing(), 0u);
 }
 
+TEST(FrameIntake, RefusesABrokenMountingAndAnImpossibleAccelerometer) {
+  FrameIntake intake;
+  codec::EncodedFrame mounted = encoded(0);
+  mounted.mounting_error = "mounting: pose quaternion is not unit length (norm 3)";
+  FrameIntake::Rejection why;
+  EXPECT_FALSE(intake.admit(mounted, &why).ok());
+  EXPECT_EQ(why.reason, reject::kBadMounting);
+  EXPECT_NE(why.detail.find("not unit length"), std::string::npos) << why.detail;
+  codec::EncodedFrame shaken = encoded(1);
+  shaken.specific_force_cam = Eigen::Vector3d(0.0, std::numeric_limits<double>::quiet_NaN(), 0.0);
+  EXPECT_FALSE(intake.admit(shaken, &why).ok());
+  EXPECT_EQ(why.reason, reject::kBadAccelerometer);
+  codec::EncodedFrame good = encoded(2);
+  good.specific_force_cam = Eigen::Vector3d(0.0, -9.8, 0.0);
+  auto frame = intake.admit(good, nullptr);
+  ASSERT_TRUE(frame.ok()) << frame.error();
+  ASSERT_TRUE(frame->specific_force_cam.has_value());
+  EXPECT_EQ(*frame->specific_force_cam, Eigen::Vector3d(0.0, -9.8, 0.0));
+  EXPECT_EQ(intake.rejected().at(reject::kBadMounting), 1u);
+  EXPECT_EQ(intake.rejected().at(reject::kBadAccelerometer), 1u);
+  EXPECT_EQ(intake.accepted(), 1u);
+}
+
 TEST(FrameIntake, RefusesDuplicateAndOutOfOrderSequenceNumbers) {
   FrameIntake intake;
   ASSERT_TRUE(intake.admit(encoded(5), nullptr).ok());

@@ -108,10 +108,14 @@ void ViewerModel::on_pose(const PoseRecord& pose) {
             {"q", {f[3], f[4], f[5], f[6]}},
             {"status", tracking_state_name(pose.state)},
             {"keyframe_id", pose.keyframe_id},
-            {"map_matches", pose.map_matches}};
+            {"map_matches", pose.map_matches},
+            {"frame", pose.frame_id},
+            {"gravity_aligned", pose.gravity_aligned}};
   std::string text = j.dump();
   std::lock_guard<std::mutex> lock(mutex_);
   ++counters_.poses;
+  frame_id_ = pose.frame_id;
+  gravity_aligned_ = pose.gravity_aligned;
   trajectory_.push_back({pose.seq, t_s, {f[0], f[1], f[2]}, {f[3], f[4], f[5], f[6]}, pose.state});
   while (trajectory_.size() > options_.max_poses) {
     trajectory_.pop_front();
@@ -236,6 +240,8 @@ std::string ViewerModel::counters_json_locked(const BrowserCounters& browsers,
               {"browsers", browsers.browsers},
               {"resyncs", browsers.resyncs},
               {"poses", c.poses},
+              {"frame", frame_id_},
+              {"gravity_aligned", gravity_aligned_},
               {"keyframes", c.keyframes},
               {"keyframes_refused", c.keyframes_refused},
               {"graph_version", c.graph_version},
@@ -278,7 +284,11 @@ Snapshot ViewerModel::snapshot(uint64_t session) const {
       poses.push_back({p.seq, p.t_s, p.p[0], p.p[1], p.p[2], p.q[0], p.q[1], p.q[2], p.q[3],
                        tracking_state_name(p.state)});
     }
-    add(false, json{{"type", "trajectory"}, {"poses", poses}}.dump());
+    add(false, json{{"type", "trajectory"},
+                    {"poses", poses},
+                    {"frame", frame_id_},
+                    {"gravity_aligned", gravity_aligned_}}
+                   .dump());
   }
   for (const auto& [id, cloud] : clouds_) {
     s.bytes += cloud->bytes.size();

@@ -111,6 +111,9 @@ class ViewerModel {
   const Sink sink_;
   mutable std::mutex mutex_;
   uint64_t seq_ = 0;
+  // The map frame of the newest pose: its name, and whether z is up.
+  std::string frame_id_ = "map";
+  bool gravity_aligned_ = false;
   std::deque<TrajectoryPoint> trajectory_;
   std::map<int64_t, std::shared_ptr<const WireMessage>> clouds_;  // by keyframe id
   GraphRecord graph_;

@@ -343,8 +343,23 @@ class VoxelLayer {
     this._resetState();
   }
 
+  // The map's z is up (a gravity-aligned frame) rather than -y (the first
+  // camera's frame): heights for the colours follow.
+  setZUp(on) {
+    if (this.zUp === on) return;
+    this.zUp = on;
+    this.heightLo = Infinity;
+    this.heightHi = -Infinity;
+    this.recolor = true;
+    this.changed = true;
+  }
+
+  _height(m, o) {
+    return this.zUp ? m[o + 14] : -m[o + 13];
+  }
+
   _resetState() {
-    this.heightLo = Infinity;   // colour range (height = -y), grows only
+    this.heightLo = Infinity;   // colour range (height: z or -y), grows only
     this.heightHi = -Infinity;
     this.recolor = false;
     this.dirtyLo = Infinity;    // instance index range to upload
@@ -425,7 +440,7 @@ class VoxelLayer {
     m.fill(0, o, o + 16);
     m[o] = size; m[o + 5] = size; m[o + 10] = size; m[o + 15] = 1;
     m[o + 12] = cx; m[o + 13] = cy; m[o + 14] = cz;
-    const height = -cy;  // world -y is up
+    const height = this.zUp ? cz : -cy;
     if (height < this.heightLo || height > this.heightHi) {
       // Grow the colour range with some headroom so it rarely changes again.
       this.heightLo = Math.min(this.heightLo, height - 0.25);
@@ -475,7 +490,14 @@ class VoxelLayer {
     if (this.mesh) {
       if (this.recolor) {
         const m = this.mesh.instanceMatrix.array;
-        for (let i = 0; i < this.count; i++) this._writeColor(i, -m[i * 16 + 13]);
+        if (this.recolor && !Number.isFinite(this.heightLo)) {
+          for (let i = 0; i < this.count; i++) {
+            const h = this._height(m, i * 16);
+            this.heightLo = Math.min(this.heightLo, h - 0.25);
+            this.heightHi = Math.max(this.heightHi, h + 0.25);
+          }
+        }
+        for (let i = 0; i < this.count; i++) this._writeColor(i, this._height(m, i * 16));
         this.dirtyLo = 0;
         this.dirtyHi = Math.max(this.dirtyHi, this.count - 1);
         this.recolor = false;
@@ -607,8 +629,15 @@ class Model {
     this.sessionChanged = true;
   }
 
+  // The frame the poses and the map are in (older viewers send none).
+  _setFrame(msg) {
+    if (typeof msg.frame === 'string') this.state.frame = msg.frame;
+    if (typeof msg.gravity_aligned === 'boolean') this.state.gravityAligned = msg.gravity_aligned;
+  }
+
   _trajectory(msg) {
     if (!Array.isArray(msg.poses)) return this.error('trajectory: "poses" is not an array');
+    this._setFrame(msg);
     let bad = 0, last = null;
     for (const row of msg.poses) {
       const status = Array.isArray(row) ? statusName(row[9]) : null;
@@ -632,6 +661,7 @@ class Model {
       return this.error(`pose: malformed (seq ${msg.seq})`);
     }
     const p = msg.p.slice(0, 3), q = msg.q.slice(0, 4);
+    this._setFrame(msg);
     this.trajectory.append(p[0], p[1], p[2], status);
     this._setLastPose({ seq: msg.seq, t: msg.t, p, q, status,
       keyframe_id: msg.keyframe_id, map_matches: msg.map_matches });
@@ -795,7 +825,13 @@ class View {
     const sun = new THREE.DirectionalLight(0xffffff, 1.2);
     sun.position.set(3, -8, -4);
     this.scene.add(sun);
-    this.scene.add(model.voxels.group, model.keyframes.cloudGroup, model.keyframes.markers,
+    // Everything the map holds, in its frame: turned so that a
+    // gravity-aligned map's z (up) shows as the page's -y (up), its floor
+    // z = 0 on the grid.
+    this.world = new THREE.Group();
+    this.zUp = false;
+    this.scene.add(this.world);
+    this.world.add(model.voxels.group, model.keyframes.cloudGroup, model.keyframes.markers,
       model.trajectory.group, model.trajectory.cameraGroup);
 
     // The world is camera-style (y down): orbit around -y as "up".
@@ -913,7 +949,20 @@ class View {
 
   fitAll() {
     const sphere = this.contentSphere();
-    if (sphere) this.fit(sphere);
+    if (sphere) this.fit(sphere.applyMatrix4(this.world.matrixWorld));
+  }
+
+  // Follows the frame the poses name: z up, or the first camera's -y.
+  _applyFrame() {
+    const zUp = this.model.state.gravityAligned;
+    if (zUp === this.zUp) return;
+    this.zUp = zUp;
+    this.world.rotation.x = zUp ? Math.PI / 2 : 0;
+    this.world.updateMatrixWorld(true);
+    this.model.voxels.setZUp(zUp);
+    this.floorCheckedAt = 0;
+    this.fitSphere = null;
+    this.dirty = true;
   }
 
   // Automatic framing once the snapshot is in, and again while the user has
@@ -927,9 +976,10 @@ class View {
       this.fitSphere = null;
     }
     if (!this.autoFit || this.follow || traj.count === 0 || !this.model.state.snapshotDone) return;
-    const sphere = traj.bounds.getBoundingSphere(new THREE.Sphere());
+    const bounds = traj.bounds.clone().applyMatrix4(this.world.matrixWorld);
+    const sphere = bounds.getBoundingSphere(new THREE.Sphere());
     const last = this.fitSphere;
-    const outside = !last || !last.containsPoint(traj.bounds.min) || !last.containsPoint(traj.bounds.max);
+    const outside = !last || !last.containsPoint(bounds.min) || !last.containsPoint(bounds.max);
     if (!outside) return;
     sphere.radius = Math.max(1.0, sphere.radius * 1.3);  // headroom: refit rarely
     this.fitSphere = sphere;
@@ -939,7 +989,8 @@ class View {
   _follow() {
     const pose = this.model.state.lastPose;
     if (!this.follow || !pose || !this.controls) return;
-    const delta = new THREE.Vector3(pose.p[0], pose.p[1], pose.p[2]).sub(this.followAnchor);
+    const delta = new THREE.Vector3(pose.p[0], pose.p[1], pose.p[2])
+      .applyMatrix4(this.world.matrixWorld).sub(this.followAnchor);
     if (delta.lengthSq() === 0) return;
     this.camera.position.add(delta);
     this.controls.target.add(delta);
@@ -947,10 +998,18 @@ class View {
     this.dirty = true;
   }
 
-  // The grid lies on the estimated floor (else at the lowest camera).
+  // The grid lies on the floor: z = 0 of a gravity-aligned map, else the
+  // estimated floor (else the lowest camera).
   _placeGrid(now) {
     if (now - this.floorCheckedAt < 1000) return;
     this.floorCheckedAt = now;
+    if (this.zUp) {
+      if (this.grid.position.y !== 0) {
+        this.grid.position.y = 0;
+        this.dirty = true;
+      }
+      return;
+    }
     const floor = this.model.voxels.floorY();
     const y = floor ?? (this.model.trajectory.count ? this.model.trajectory.bounds.max.y : 0);
     if (y !== this.grid.position.y) {
@@ -964,6 +1023,7 @@ class View {
   // back by the software frame cap).
   update(now, sceneChanged) {
     if (sceneChanged) this.dirty = true;
+    this._applyFrame();
     this._autoFit();
     this._follow();
     this._placeGrid(now);
@@ -1227,6 +1287,8 @@ class App {
       viewer: '',
       poses: 0,
       lastPose: null,
+      frame: 'map',
+      gravityAligned: false,  // the map's z is up (poses say so)
       poseRateHz: 0,
       keyframes: 0,
       graphKeyframes: 0,

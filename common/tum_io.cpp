@@ -85,6 +85,18 @@ Status for_each_record(const std::string& path, OnLine on_line) {
   return Status::success();
 }
 
+// tokens[first .. first + n) as finite numbers into out.
+Status parse_numbers(const std::vector<std::string>& tokens, size_t first, size_t n, double* out) {
+  for (size_t k = 0; k < n; ++k) {
+    const std::string& token = tokens[first + k];
+    char* end = nullptr;
+    out[k] = std::strtod(token.c_str(), &end);
+    if (end == token.c_str() || *end != '\0' || !std::isfinite(out[k]))
+      return Status::failure("bad number '" + token + "'");
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 Result<std::vector<StampedFile>> read_file_list(const std::string& path) {
@@ -107,12 +119,7 @@ Result<Trajectory> read_trajectory(const std::string& path) {
     auto stamp = parse_stamp(t[0]);
     if (!stamp) return Status::failure(stamp.error());
     double v[7];
-    for (int k = 0; k < 7; ++k) {
-      char* end = nullptr;
-      v[k] = std::strtod(t[k + 1].c_str(), &end);
-      if (end == t[k + 1].c_str() || *end != '\0' || !std::isfinite(v[k]))
-        return Status::failure("bad number '" + t[k + 1] + "'");
-    }
+    if (Status numbers = parse_numbers(t, 1, 7, v); !numbers) return numbers;
     Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
     if (q.norm() < 1e-9) return Status::failure("zero quaternion");
     StampedPose pose;
@@ -135,12 +142,8 @@ Result<std::vector<AccelerometerSample>> read_accelerometer(const std::string& p
     if (!stamp) return Status::failure(stamp.error());
     AccelerometerSample sample;
     sample.stamp_ns = *stamp;
-    for (int k = 0; k < 3; ++k) {
-      char* end = nullptr;
-      sample.specific_force[k] = std::strtod(t[k + 1].c_str(), &end);
-      if (end == t[k + 1].c_str() || *end != '\0' || !std::isfinite(sample.specific_force[k]))
-        return Status::failure("bad number '" + t[k + 1] + "'");
-    }
+    if (Status numbers = parse_numbers(t, 1, 3, sample.specific_force.data()); !numbers)
+      return numbers;
     samples.push_back(sample);
     return Status::success();
   });

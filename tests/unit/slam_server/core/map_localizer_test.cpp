@@ -9,12 +9,26 @@
 namespace rgbd::slam {
 namespace {
 
+// A map of n random features (points and descriptors from the seed).
+struct RandomMap {
+  std::vector<Eigen::Vector3d> points;
+  cv::Mat descriptors;
+  FeatureMap map;
+};
+RandomMap random_map(int n, uint32_t seed) {
+  RandomMap m;
+  m.points = testing::world_points(n, seed);
+  m.descriptors = testing::random_descriptors(n, seed + 1);
+  for (size_t i = 0; i < m.points.size(); ++i)
+    m.map.add(0, m.points[i], m.descriptors.row(int(i)), 0);
+  return m;
+}
+
 TEST(MapLocalizer, RefinementFindsThePoseAndDropsTracksThatDisagree) {
   const CameraIntrinsics camera = testing::test_camera();
-  const auto points = testing::world_points(200, 3);
-  const cv::Mat descriptors = testing::random_descriptors(200, 4);
-  FeatureMap map;
-  for (size_t i = 0; i < points.size(); ++i) map.add(0, points[i], descriptors.row(int(i)), 0);
+  const RandomMap random = random_map(200, 3);
+  const auto& points = random.points;
+  const FeatureMap& map = random.map;
   const Pose truth = testing::pose(0.05, -0.02, 0.1, 0.03);
   Tracks tracks;
   for (size_t i = 0; i < points.size(); ++i) {
@@ -48,10 +62,10 @@ TEST(MapLocalizer, RefinementFindsThePoseAndDropsTracksThatDisagree) {
 
 TEST(MapLocalizer, RelocalizesALostCameraByDescriptorsWithoutAGuess) {
   const CameraIntrinsics camera = testing::test_camera();
-  const auto points = testing::world_points(300, 5);
-  const cv::Mat descriptors = testing::random_descriptors(300, 6);
-  FeatureMap map;
-  for (size_t i = 0; i < points.size(); ++i) map.add(0, points[i], descriptors.row(int(i)), 0);
+  const RandomMap random = random_map(300, 5);
+  const auto& points = random.points;
+  const cv::Mat& descriptors = random.descriptors;
+  const FeatureMap& map = random.map;
   const Pose truth = testing::pose(0.2, 0.0, -0.1, 0.1);
   FrameKeypointSet keypoints = testing::observe(points, descriptors, truth, camera);
   ASSERT_GT(keypoints.keypoints.size(), 150u);
@@ -83,10 +97,10 @@ TEST(MapLocalizer, RelocalizesALostCameraByDescriptorsWithoutAGuess) {
 
 TEST(MapLocalizer, ReanchorsAFrameThatFewFeaturesHoldAtAWrongPose) {
   const CameraIntrinsics camera = testing::test_camera();
-  const auto points = testing::world_points(300, 7);
-  const cv::Mat descriptors = testing::random_descriptors(300, 8);
-  FeatureMap map;
-  for (size_t i = 0; i < points.size(); ++i) map.add(0, points[i], descriptors.row(int(i)), 0);
+  const RandomMap random = random_map(300, 7);
+  const auto& points = random.points;
+  const cv::Mat& descriptors = random.descriptors;
+  const FeatureMap& map = random.map;
   const Pose truth = testing::pose(0.1, 0.05, -0.05, 0.05);
   const Pose inherited = testing::pose(0.25, 0.0, -0.05, 0.2);  // ~9 degrees and 15 cm off
   DepthConfig depth_config;
@@ -131,10 +145,9 @@ TEST(MapLocalizer, ReanchorsAFrameThatFewFeaturesHoldAtAWrongPose) {
 
 TEST(MapLocalizer, ABlurredFrameNeedsAShareOfItsCandidatesAsInliers) {
   const CameraIntrinsics camera = testing::test_camera();
-  const auto points = testing::world_points(100, 9);
-  const cv::Mat descriptors = testing::random_descriptors(100, 10);
-  FeatureMap map;
-  for (size_t i = 0; i < points.size(); ++i) map.add(0, points[i], descriptors.row(int(i)), 0);
+  const RandomMap random = random_map(100, 9);
+  const auto& points = random.points;
+  const FeatureMap& map = random.map;
   const Pose truth = testing::pose(0.0, 0.0, 0.0, 0.0);
   auto tracks_with_outliers = [&] {
     std::mt19937 noise(11);

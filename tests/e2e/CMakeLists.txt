@@ -119,10 +119,11 @@ rgbd_add_test(sigterm_shutdown_test
 target_compile_definitions(sigterm_shutdown_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(sigterm_shutdown_test slam_server sensor_agent map_server slam_viewer)
 
-# The walking robot's map in its gravity frame: elevation against the
-# mockup's known heights (the SLAM core and the map core in process).
-rgbd_add_test(map_frame_elevation_test
-  SOURCES map_frame_elevation_test.cpp
-  LIBS rgbd_slam_core rgbd_map_core rgbd_sim rgbd_sources
+# The walking robot in its gravity frame: up, the camera's height, and the
+# elevation against the mockup's known heights (the SLAM core and the map
+# core in process).
+rgbd_add_test(walking_map_frame_test
+  SOURCES walking_map_frame_test.cpp
+  LIBS rgbd_slam_core rgbd_map_core rgbd_sim rgbd_sources rgbd_trajectory_eval
   LABELS e2e)
-target_compile_definitions(map_frame_elevation_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(walking_map_frame_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

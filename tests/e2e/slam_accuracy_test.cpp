@@ -1,12 +1,10 @@
 // End-to-end accuracy of the SLAM core with the shipped configuration, on the
 // real TUM window and on the synthetic rotation sequence. The bounds are the
 // issue's "must reach" figures; the note reports the measured values.
-#include <cmath>
 #include <cstdio>
 #include <memory>
 
 #include <gtest/gtest.h>
-#include <Eigen/SVD>
 
 #include "clients/eval/trajectory_eval.hpp"
 #include "common/sim/synthetic_source.hpp"
@@ -112,51 +110,6 @@ TEST(SlamAccuracy, SyntheticRotationMeetsTheBound) {
               ate->stats.rmse * 1e3, static_ate->stats.rmse * 1e3);
   // Measured 0.35 mm, sequential (1.14 mm before the dense refinement).
   EXPECT_LE(ate->stats.rmse, 0.0010);
-}
-
-// The walking robot's scene in the frame its description gives (what
-// slam_server --dataset does with the robot.yaml synth_rgbd writes): up
-// against the scene's gravity, the camera at the mounting's height, straight
-// from the trajectory; the accuracy is that of the first camera's frame.
-TEST(SlamAccuracy, WalkingRobotIsMappedInItsGravityFrame) {
-  SyntheticSource::Options options;
-  options.scene = "messor_tripod95";
-  options.frames = 300;
-  options.seed = 1;
-  auto source = SyntheticSource::open(options);
-  ASSERT_TRUE(source.ok()) << source.error();
-  const Trajectory groundtruth = (*source)->groundtruth();  // z up, the mockup at z = 0
-  const auto robot = SyntheticSource::robot(options.scene);
-  ASSERT_TRUE(robot.has_value());
-  const RunResult result = run(std::move(*source), *robot);
-  ASSERT_EQ(result.map_trajectory.size(), 300u);
-  // The map's up seen in the scene: the rotation that best takes the
-  // estimated attitudes to the true ones (no positions involved).
-  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
-  double height = 0.0;
-  for (size_t i = 0; i < groundtruth.size(); ++i) {
-    ASSERT_EQ(groundtruth[i].stamp_ns, result.map_trajectory[i].stamp_ns);
-    M += groundtruth[i].T_world_cam.linear() *
-         result.map_trajectory[i].T_world_cam.linear().transpose();
-    height += result.map_trajectory[i].T_world_cam.translation().z();
-  }
-  height /= static_cast<double>(groundtruth.size());
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d R_scene_map = svd.matrixU() * svd.matrixV().transpose();
-  const Eigen::Vector3d up = R_scene_map.col(2);
-  const double up_error_deg =
-      std::atan2(up.cross(Eigen::Vector3d::UnitZ()).norm(), up.z()) * 180.0 / M_PI;
-  auto ate_world = eval::evaluate_ate(groundtruth, result.trajectory);
-  auto ate_map = eval::evaluate_ate(groundtruth, result.map_trajectory);
-  ASSERT_TRUE(ate_world.ok() && ate_map.ok());
-  std::printf(
-      "messor_tripod95: map up %.3f deg from gravity, camera height %.4f m, ATE %.3f mm "
-      "(first camera's frame %.3f mm)\n",
-      up_error_deg, height, ate_map->stats.rmse * 1e3, ate_world->stats.rmse * 1e3);
-  // Measured 0.14 deg and 0.3966 m (the issue: within 0.5 deg, 1 cm).
-  EXPECT_LT(up_error_deg, 0.5);
-  EXPECT_NEAR(height, 0.40, 0.01);
-  EXPECT_NEAR(ate_map->stats.rmse, ate_world->stats.rmse, 1e-6) << "a rigid change of frame";
 }
 
 }  // namespace

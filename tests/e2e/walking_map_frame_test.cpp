@@ -1,15 +1,20 @@
-// The walking robot's map as a foothold planner asks it: the SLAM core on
-// the messor_tripod95 scene in the frame its robot description gives, its
-// keyframes integrated into the OctoMap at their optimized map-frame poses
-// (what slam_server and map_server do over DDS), and the elevation grid
-// read against the mockup's known geometry: the floor at 0, the edge
-// boards' top at 0.15 m, each within one voxel.
+// The walking robot in the frame its robot description gives (what
+// slam_server --dataset does with the robot.yaml synth_rgbd writes, and
+// the map server with the keyframes): the SLAM core on the messor_tripod95
+// scene; the trajectory's up against the scene's gravity and the camera's
+// height straight from it; the keyframes integrated into the OctoMap at
+// their optimized map-frame poses and the elevation grid read against the
+// mockup's known geometry: the floor at 0, the edge boards' top at 0.15 m,
+// each within one voxel.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 
 #include <gtest/gtest.h>
+#include <Eigen/SVD>
+
+#include "clients/eval/trajectory_eval.hpp"
 
 #include "common/sim/synthetic_source.hpp"
 #include "map_server/core/keyframe_cloud.hpp"
@@ -24,7 +29,7 @@ namespace {
 constexpr double kBoardTopM = 0.15;   // the mockup's edge boards (scene_catalogue.cpp)
 constexpr double kBoardInnerM = 1.0;  // their inner faces at |x| or |y| = 1.0, 2 cm thick
 
-TEST(MapFrameElevation, TheWalkingRobotsMapHasHeightsThatAreHeights) {
+TEST(WalkingMapFrame, UpIsGravityAndTheMapsHeightsAreHeights) {
   auto config =
       slam::SlamConfig::load(std::string(RGBD_SOURCE_DIR) + "/deploy/config/slam_server.yaml");
   ASSERT_TRUE(config.ok()) << config.error();
@@ -64,6 +69,35 @@ TEST(MapFrameElevation, TheWalkingRobotsMapHasHeightsThatAreHeights) {
     ASSERT_TRUE(map.insert_keyframe(static_cast<int64_t>(id), *cloud, T_map_kf).ok());
   }
   ASSERT_TRUE(map.wait_idle(120.0)) << "integration of " << keyframes.size() << " keyframes";
+
+  // The map's up seen in the scene: the rotation that best takes the
+  // estimated attitudes to the true ones (no positions involved).
+  const Trajectory in_map = pipeline.map_trajectory();
+  ASSERT_EQ(in_map.size(), groundtruth.size());
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  double height = 0.0;
+  for (size_t i = 0; i < groundtruth.size(); ++i) {
+    ASSERT_EQ(groundtruth[i].stamp_ns, in_map[i].stamp_ns);
+    M += groundtruth[i].T_world_cam.linear() * in_map[i].T_world_cam.linear().transpose();
+    height += in_map[i].T_world_cam.translation().z();
+  }
+  height /= static_cast<double>(in_map.size());
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Vector3d up = (svd.matrixU() * svd.matrixV().transpose()).col(2);
+  const double up_error_deg =
+      std::atan2(up.cross(Eigen::Vector3d::UnitZ()).norm(), up.z()) * 180.0 / M_PI;
+  auto ate_world = eval::evaluate_ate(groundtruth, pipeline.trajectory());
+  auto ate_map = eval::evaluate_ate(groundtruth, in_map);
+  ASSERT_TRUE(ate_world.ok() && ate_map.ok());
+  std::printf(
+      "%s: map up %.3f deg from gravity, camera height %.4f m, ATE %.3f mm (in the first "
+      "camera's frame %.3f mm)\n",
+      options.scene.c_str(), up_error_deg, height, ate_map->stats.rmse * 1e3,
+      ate_world->stats.rmse * 1e3);
+  // messor_tripod95: 0.14 deg, 0.3966 m (the issue: within 0.5 deg, 1 cm).
+  EXPECT_LT(up_error_deg, 0.5);
+  EXPECT_NEAR(height, 0.40, 0.01);
+  EXPECT_NEAR(ate_map->stats.rmse, ate_world->stats.rmse, 1e-6) << "a rigid change of frame";
 
   // Where the map frame is in the scene (from the first frame: the truth
   // and the estimate of the same camera).

@@ -173,7 +173,7 @@ Localization SlamPipeline::localize(const RgbdFrame& frame, const PreparedFrame&
     ScopedTimer timer(timings_, "frontend.refine");
     localizer_.refine(map_.features, tracks_, at, nullptr, result.blurred);
   }
-  if (vo.ok && !result.blurred &&
+  if (config_.relocalization.enabled && vo.ok && !result.blurred &&
       at.map_matches < config_.relocalization.reanchor_below_map_matches) {
     FrameKeypointSet keypoints = tracker_.detect(frame, prepared, tracks_);
     if (localizer_.reanchor(map_.features, keypoints, depth, frame.sequence, tracks_, at, rng_))

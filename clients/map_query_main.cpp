@@ -18,9 +18,10 @@ using rgbd::planner::PlannerClient;
 
 template <typename Answer>
 void print_versions(const Answer& a) {
-  std::printf("map version %llu, graph version %llu, resolution %.3f m\n",
+  std::printf("map version %llu, graph version %llu, resolution %.3f m, frame %s\n",
               static_cast<unsigned long long>(a.version.map_version),
-              static_cast<unsigned long long>(a.version.graph_version), a.resolution_m);
+              static_cast<unsigned long long>(a.version.graph_version), a.resolution_m,
+              a.frame_id.c_str());
 }
 
 template <typename T>

@@ -32,8 +32,11 @@ struct MapVersion {
 enum class Occupancy : uint8_t { kUnknown, kFree, kOccupied };
 const char* to_string(Occupancy occupancy);  // "unknown", "free", "occupied"
 
-// Every answer carries the version of the map it was computed on and the
-// map's voxel edge (resolution_m, metres).
+// Every answer carries the version of the map it was computed on, the
+// map's voxel edge (resolution_m, metres) and frame_id: the name of the
+// world frame its coordinates and heights are in (the frame of the keyframe
+// poses the map is built from; MapConfig::frame_id, "map" by default), so
+// that a planner transforming into its own frames never has to assume it.
 
 // --- occupancy of points ----------------------------------------------------
 struct PointsQuery {
@@ -46,6 +49,7 @@ struct PointOccupancy {
 struct PointsAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   std::vector<PointOccupancy> points;  // parallel to the query's points
 };
 
@@ -67,6 +71,7 @@ const char* to_string(RayOutcome outcome);  // "hit", "no_hit", "unknown"
 struct RayAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   RayOutcome outcome = RayOutcome::kNoHit;
   // kHit / kUnknown: centre of the voxel where the ray stopped; kNoHit:
   // origin + max range along the direction.
@@ -85,6 +90,7 @@ struct BoxQuery {
 struct BoxAnswer {
   MapVersion version;
   double resolution_m = 0.0;  // the voxel edge the counts are in
+  std::string frame_id;
   uint64_t occupied = 0;
   uint64_t free = 0;
   uint64_t unknown = 0;
@@ -115,6 +121,7 @@ struct ElevationCell {
 struct ElevationAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   int cols = 0;  // along x
   int rows = 0;  // along y
   double cell_size_m = 0.0;
@@ -138,6 +145,7 @@ const char* to_string(MapFormat format);  // "binary", "full"
 struct MapBytes {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   MapFormat format = MapFormat::kBinary;
   std::vector<uint8_t> bytes;  // the file's contents
 };
@@ -148,6 +156,7 @@ struct MapBytes {
 struct MapSummary {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   uint64_t keyframes = 0;       // keyframes in the map
   uint64_t tree_nodes = 0;      // of the published tree
   uint64_t memory_bytes = 0;    // the published tree plus the kept keyframe clouds

@@ -119,8 +119,8 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  log->info("serving: resolution {} m, max range {} m", config->tree.resolution_m,
-            config->sensor.max_range_m);
+  log->info("serving: frame '{}', resolution {} m, max range {} m", config->frame_id,
+            config->tree.resolution_m, config->sensor.max_range_m);
   (*created)->run(g_stop);
 
   log->info("stopping: waiting for queued integration (up to {:.0f} s)", drain_timeout_s);

@@ -151,14 +151,16 @@ void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query) {
 
 // --- replies -------------------------------------------------------------------
 
-void set_version(const MapVersion& version, double resolution_m, rgbd_msg::MapReply* reply) {
+void set_version(const MapVersion& version, double resolution_m, const std::string& frame_id,
+                 rgbd_msg::MapReply* reply) {
   reply->map_version(version.map_version);
   reply->graph_version(version.graph_version);
   reply->resolution(resolution_m);
+  reply->frame_id(frame_id);
 }
 
 void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->points().clear();
   reply->points().reserve(answer.points.size());
   for (const PointOccupancy& p : answer.points) {
@@ -170,7 +172,7 @@ void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->ray_result(answer.outcome == RayOutcome::kHit     ? rgbd_msg::OCCUPANCY_OCCUPIED
                     : answer.outcome == RayOutcome::kNoHit ? rgbd_msg::OCCUPANCY_FREE
                                                            : rgbd_msg::OCCUPANCY_UNKNOWN);
@@ -179,7 +181,7 @@ void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->occupied(answer.occupied);
   reply->free(answer.free);
   reply->unknown(answer.unknown);
@@ -190,7 +192,7 @@ void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->grid_cols(static_cast<uint32_t>(answer.cols));
   reply->grid_rows(static_cast<uint32_t>(answer.rows));
   reply->grid_origin_x(answer.origin_xy.x());
@@ -208,13 +210,13 @@ void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(MapBytes answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->octomap(std::move(answer.bytes));
   reply->octomap_format(to_msg(answer.format));
 }
 
 void to_msg(const MapSummary& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->keyframes(answer.keyframes);
   reply->nodes(answer.tree_nodes);
   reply->memory_bytes(answer.memory_bytes);
@@ -228,6 +230,7 @@ void take_version(const rgbd_msg::MapReply& reply, Answer* answer) {
   answer->version.map_version = reply.map_version();
   answer->version.graph_version = reply.graph_version();
   answer->resolution_m = reply.resolution();
+  answer->frame_id = reply.frame_id();
 }
 
 }  // namespace

@@ -43,15 +43,17 @@ void from_msg(const rgbd_msg::MapRequest& msg, BoxQuery* query);
 void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query);
 
 // --- replies -----------------------------------------------------------------
-// An answer into a reply: the version, the resolution and that answer's
-// fields; type, ok, error and the correlation ids are the caller's.
+// An answer into a reply: the version, the resolution, the frame and that
+// answer's fields; type, ok, error and the correlation ids are the caller's.
 void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(MapBytes answer, rgbd_msg::MapReply* reply);  // moves the bytes
 void to_msg(const MapSummary& answer, rgbd_msg::MapReply* reply);
-void set_version(const MapVersion& version, double resolution_m, rgbd_msg::MapReply* reply);
+// The map's identity alone (for refusals and SAVE, which carry no answer).
+void set_version(const MapVersion& version, double resolution_m, const std::string& frame_id,
+                 rgbd_msg::MapReply* reply);
 
 // The answer a reply carries; fails (with the reason) on what no map server
 // sends: unknown enum values, an elevation grid whose sequences do not match

@@ -2,6 +2,8 @@
 # test checks that this file and the defaults agree). Unknown keys and
 # out-of-range values are rejected. Units are in the key names.
 
+frame_id: map                  # the world frame every answer names (the keyframe poses' frame); not empty
+
 tree:
   resolution_m: 0.05           # voxel edge, 0.01 .. 1 (the paper used 0.01; see the map benchmark for its cost)
   discretize: true             # one ray per endpoint voxel instead of per pixel (2-4x faster)

@@ -149,6 +149,8 @@ Result<MapConfig> MapConfig::from_yaml(const YAML::Node& root) {
   std::vector<std::string> errors;
   MapConfig c;
   ConfigReader r(root, "", &errors);
+  r.read("frame_id", c.frame_id);
+  r.require(!c.frame_id.empty(), "frame_id", "a non-empty name");
   load_checked_section(r, "tree", c.tree);
   load_checked_section(r, "sensor", c.sensor);
   load_checked_section(r, "sensor_model", c.sensor_model);
@@ -169,6 +171,7 @@ Result<MapConfig> MapConfig::load(const std::string& path) {
 std::string MapConfig::to_yaml() const {
   YAML::Emitter e;
   e << YAML::BeginMap;
+  e << YAML::Key << "frame_id" << YAML::Value << frame_id;
   emit_section(e, "tree", tree);
   emit_section(e, "sensor", sensor);
   emit_section(e, "sensor_model", sensor_model);

@@ -13,6 +13,10 @@ namespace rgbd::map {
 // model with the budget of STACK.md (5 cm, discretized rays, every second
 // pixel); deploy/config/map_server.yaml is this struct written out.
 struct MapConfig {
+  // The name of the world frame every answer says it is in
+  // (rgbd::*Answer::frame_id): the frame of the keyframe poses. Not empty.
+  std::string frame_id = "map";
+
   struct Tree {
     double resolution_m = 0.05;  // voxel edge, 0.01 .. 1
     // Ray-cast once per endpoint voxel instead of once per pixel

@@ -52,6 +52,7 @@ struct OccupancyMap::Impl {
       if (answer) {
         answer->version = v;
         answer->resolution_m = config.tree.resolution_m;
+        answer->frame_id = config.frame_id;
       }
       return answer;
     });
@@ -174,6 +175,7 @@ Result<MapSummary> OccupancyMap::summary() const {
   MapSummary out;
   out.version = s.version;
   out.resolution_m = s.resolution_m;
+  out.frame_id = impl_->config.frame_id;
   out.keyframes = s.keyframes;
   out.tree_nodes = s.tree_nodes;
   out.memory_bytes = s.tree_memory_bytes + s.cloud_memory_bytes;

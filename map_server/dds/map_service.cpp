@@ -73,7 +73,7 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
   reply.type(request.type());
   reply.ok(true);
   // Refusals carry the map's version too.
-  dds::set_version(map.version(), map.config().tree.resolution_m, &reply);
+  dds::set_version(map.version(), map.config().tree.resolution_m, map.config().frame_id, &reply);
   if (counters) ++counters->requests;
 
   switch (request.type()) {
@@ -112,7 +112,7 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
         reply.error(saved.error());
         break;
       }
-      dds::set_version(before, map.config().tree.resolution_m, &reply);
+      dds::set_version(before, map.config().tree.resolution_m, map.config().frame_id, &reply);
       reply.saved_path(*target);
       break;
     }

@@ -56,6 +56,7 @@ Answer reply_round_trip(const Answer& in) {
 }
 
 const MapVersion kVersion{12345678901234ull, 77};
+const char* const kFrame = "world_gravity";
 
 TEST(WireMapQueries, RequestsRoundTripExactly) {
   PointsQuery points;
@@ -123,12 +124,14 @@ TEST(WireMapQueries, RequestsRoundTripExactly) {
 TEST(WireMapQueries, AnswersRoundTripExactly) {
   PointsAnswer points;
   points.version = kVersion;
+  points.frame_id = kFrame;
   points.resolution_m = 0.05;
   points.points = {{Occupancy::kOccupied, 0.97f}, {Occupancy::kFree, 0.12f}, {}};
   const PointsAnswer p = reply_round_trip(points);
   EXPECT_EQ(p.version.map_version, kVersion.map_version);
   EXPECT_EQ(p.version.graph_version, kVersion.graph_version);
   EXPECT_EQ(p.resolution_m, 0.05);
+  EXPECT_EQ(p.frame_id, kFrame);
   ASSERT_EQ(p.points.size(), 3u);
   for (size_t i = 0; i < 3; ++i) {
     EXPECT_EQ(p.points[i].state, points.points[i].state);
@@ -138,6 +141,7 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   for (const RayOutcome outcome : {RayOutcome::kHit, RayOutcome::kNoHit, RayOutcome::kUnknown}) {
     RayAnswer ray;
     ray.version = kVersion;
+    ray.frame_id = kFrame;
     ray.resolution_m = 0.02;
     ray.outcome = outcome;
     ray.end = {1.0, 2.0, 3.125};
@@ -148,10 +152,12 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
     EXPECT_EQ(r.distance_m, ray.distance_m);
     EXPECT_EQ(r.version.map_version, kVersion.map_version);
     EXPECT_EQ(r.resolution_m, 0.02);
+    EXPECT_EQ(r.frame_id, kFrame);
   }
 
   BoxAnswer box;
   box.version = kVersion;
+  box.frame_id = kFrame;
   box.resolution_m = 0.05;
   box.occupied = 7;
   box.free = 1ull << 40;
@@ -165,9 +171,11 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   EXPECT_EQ(b.occupied_centres, box.occupied_centres);
   EXPECT_TRUE(b.centres_truncated);
   EXPECT_EQ(b.resolution_m, 0.05);
+  EXPECT_EQ(b.frame_id, kFrame);
 
   ElevationAnswer grid;
   grid.version = kVersion;
+  grid.frame_id = kFrame;
   grid.resolution_m = 0.05;
   grid.cols = 3;
   grid.rows = 2;
@@ -184,6 +192,7 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   EXPECT_EQ(g.rows, 2);
   EXPECT_EQ(g.cell_size_m, 0.1);
   EXPECT_EQ(g.origin_xy, grid.origin_xy);
+  EXPECT_EQ(g.frame_id, kFrame);
   ASSERT_EQ(g.cells.size(), 6u);
   for (size_t i = 0; i < 6; ++i) {
     EXPECT_EQ(g.cells[i].state, grid.cells[i].state) << i;
@@ -193,6 +202,7 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   for (const MapFormat f : {MapFormat::kBinary, MapFormat::kFull}) {
     MapBytes bytes;
     bytes.version = kVersion;
+    bytes.frame_id = kFrame;
     bytes.resolution_m = 0.05;
     bytes.format = f;
     bytes.bytes = {0, 1, 2, 255, 128};
@@ -204,10 +214,12 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
     EXPECT_EQ(out.format, f);
     EXPECT_EQ(out.bytes, expected);
     EXPECT_EQ(out.version.graph_version, kVersion.graph_version);
+    EXPECT_EQ(out.frame_id, kFrame);
   }
 
   MapSummary summary;
   summary.version = kVersion;
+  summary.frame_id = kFrame;
   summary.resolution_m = 0.01;
   summary.keyframes = 12;
   summary.tree_nodes = 98765;
@@ -219,6 +231,12 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   EXPECT_EQ(s.memory_bytes, 1ull << 33);
   EXPECT_EQ(s.reintegrations, 4u);
   EXPECT_EQ(s.resolution_m, 0.01);
+  EXPECT_EQ(s.frame_id, kFrame);
+
+  // A refusal names the frame as well.
+  rgbd_msg::MapReply refusal;
+  set_version(kVersion, 0.05, kFrame, &refusal);
+  EXPECT_EQ(wire(refusal).frame_id(), kFrame);
 }
 
 TEST(WireMapQueries, RepliesNoServerSendsAreRefused) {

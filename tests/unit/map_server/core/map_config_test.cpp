@@ -12,6 +12,7 @@ TEST(MapConfig, ShippedConfigLoadsAndEqualsTheDefaults) {
   ASSERT_TRUE(defaults.ok()) << defaults.error();
   // The shipped file documents the defaults; it must not drift from them.
   EXPECT_EQ(shipped->to_yaml(), defaults->to_yaml());
+  EXPECT_EQ(defaults->frame_id, "map");
   EXPECT_EQ(defaults->tree.resolution_m, 0.05);
   EXPECT_EQ(defaults->sensor.max_range_m, 4.0);
   EXPECT_EQ(defaults->sensor_model.prob_hit, 0.7);
@@ -42,6 +43,11 @@ TEST(MapConfig, RejectsUnknownKeysAndBadRanges) {
         "sensor_model.clamping_max", "limits.max_points", "autosave.path"})
     EXPECT_NE(bad.error().find(key), std::string::npos) << key << " in " << bad.error();
 
+  auto no_frame = MapConfig::from_yaml(YAML::Load("frame_id: ''"));
+  ASSERT_FALSE(no_frame.ok());
+  EXPECT_NE(no_frame.error().find("frame_id: must be a non-empty name"), std::string::npos)
+      << no_frame.error();
+  EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("frame_id: [map]")).ok());
   EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("tree: {resolution_m: fine}")).ok());
   EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("limits: {max_points: -5}")).ok());
   EXPECT_FALSE(MapConfig::from_yaml(YAML::Load("autosave: {path: map.png}")).ok());
@@ -87,11 +93,13 @@ TEST(MapConfig, UpdatesSectionIsValidated) {
 
 TEST(MapConfig, ReadsOverrides) {
   auto config = MapConfig::from_yaml(
-      YAML::Load("tree: {resolution_m: 0.01, discretize: false}\n"
+      YAML::Load("frame_id: odom_gravity\n"
+                 "tree: {resolution_m: 0.01, discretize: false}\n"
                  "sensor: {pixel_step: 4}\nreintegration: {translation_m: 0.05}\n"
                  "autosave: {path: /tmp/m.bt, period_s: 30}\n"
                  "updates: {period_s: 2, snapshot_every: 4}"));
   ASSERT_TRUE(config.ok()) << config.error();
+  EXPECT_EQ(config->frame_id, "odom_gravity");
   EXPECT_EQ(config->tree.resolution_m, 0.01);
   EXPECT_FALSE(config->tree.discretize);
   EXPECT_EQ(config->sensor.pixel_step, 4);

@@ -184,6 +184,31 @@ TEST(MapQueries, WholeMapBytesAreOctoMapFiles) {
   EXPECT_LT(bt->bytes.size(), ot->bytes.size());
 }
 
+// Every answer names the configured world frame, an empty map's too.
+TEST(MapQueries, EveryAnswerNamesTheConfiguredFrame) {
+  EXPECT_EQ(desk_map().summary()->frame_id, "map");  // the default
+  MapConfig config = test_config();
+  config.frame_id = "world_gravity";
+  const OccupancyMap map(config);
+  PointsQuery points;
+  points.points = {{0, 0, 0}};
+  RayQuery ray;
+  BoxQuery box;
+  box.max = {1, 1, 1};
+  ElevationQuery grid;
+  grid.max_xy = {1, 1};
+  auto p = map.query_points(points);
+  auto r = map.cast_ray(ray);
+  auto b = map.query_box(box);
+  auto g = map.elevation_grid(grid);
+  auto m = map.map_bytes(MapFormat::kBinary);
+  auto s = map.summary();
+  ASSERT_TRUE(p.ok() && r.ok() && b.ok() && g.ok() && m.ok() && s.ok());
+  for (const std::string* frame :
+       {&p->frame_id, &r->frame_id, &b->frame_id, &g->frame_id, &m->frame_id, &s->frame_id})
+    EXPECT_EQ(*frame, "world_gravity");
+}
+
 TEST(MapQueries, BadRequestsGetAReasonNeverACrash) {
   const OccupancyMap& map = desk_map();
   const double nan = std::numeric_limits<double>::quiet_NaN();

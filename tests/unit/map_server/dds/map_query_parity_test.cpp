@@ -94,6 +94,13 @@ void expect_same_version(const MapVersion& a, const MapVersion& b) {
   EXPECT_EQ(a.graph_version, b.graph_version);
 }
 
+// The frame both name: the map's configured one, the same over the wire.
+template <typename Answer>
+void expect_same_frame(const Answer& remote, const Answer& core) {
+  EXPECT_EQ(core.frame_id, "map");
+  EXPECT_EQ(remote.frame_id, core.frame_id);
+}
+
 // A refusal over the wire is the core's reason behind the client's prefix.
 template <typename A, typename B>
 void expect_same_refusal(const Result<A>& core, const Result<B>& remote, const char* what) {
@@ -145,6 +152,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
     EXPECT_EQ(r->distance_m, c->distance_m);
     EXPECT_EQ(r->resolution_m, c->resolution_m);
     expect_same_version(r->version, c->version);
+    expect_same_frame(*r, *c);
   }
 
   BoxQuery room;
@@ -162,6 +170,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   EXPECT_TRUE(cb->centres_truncated);
   EXPECT_EQ(rb->centres_truncated, cb->centres_truncated);
   EXPECT_EQ(rb->resolution_m, 0.05);
+  expect_same_frame(*rb, *cb);
 
   PointsQuery points;
   for (const Eigen::Vector3d& c : cb->occupied_centres) points.points.push_back(c);
@@ -177,6 +186,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   }
   EXPECT_EQ(cp->points.front().state, Occupancy::kOccupied);
   EXPECT_EQ(cp->points.back().state, Occupancy::kUnknown);
+  expect_same_frame(*rp, *cp);
 
   ElevationQuery grid;
   grid.min_xy = {-1.0, -1.0};
@@ -190,6 +200,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   EXPECT_EQ(rg->origin_xy, cg->origin_xy);
   EXPECT_EQ(cg->origin_xy, Eigen::Vector2d(-0.95, -0.95));  // the centre of cell (0, 0)
   EXPECT_EQ(rg->cell_size_m, cg->cell_size_m);
+  expect_same_frame(*rg, *cg);
   ASSERT_EQ(rg->cells.size(), cg->cells.size());
   for (size_t i = 0; i < cg->cells.size(); ++i) {
     EXPECT_EQ(rg->cells[i].state, cg->cells[i].state) << i;
@@ -203,6 +214,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
     EXPECT_EQ(rm->format, f);
     EXPECT_EQ(rm->bytes, cm->bytes) << to_string(f);
     expect_same_version(rm->version, cm->version);
+    expect_same_frame(*rm, *cm);
   }
 
   auto cs = core.summary();
@@ -210,6 +222,7 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   ASSERT_TRUE(cs.ok() && rs.ok());
   expect_same_version(rs->version, cs->version);
   EXPECT_EQ(rs->resolution_m, cs->resolution_m);
+  expect_same_frame(*rs, *cs);
   EXPECT_EQ(rs->keyframes, 2u);
   EXPECT_EQ(rs->keyframes, cs->keyframes);
   EXPECT_EQ(rs->tree_nodes, cs->tree_nodes);

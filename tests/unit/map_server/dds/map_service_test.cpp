@@ -49,6 +49,7 @@ TEST(MapService, RepliesCarryCorrelationAndVersions) {
   EXPECT_EQ(reply.type(), rgbd_msg::MAP_QUERY_POINTS);
   EXPECT_EQ(reply.map_version(), desk_map().version().map_version);
   EXPECT_GT(reply.map_version(), 0u);
+  EXPECT_EQ(reply.frame_id(), "map");
   ASSERT_EQ(reply.points().size(), 2u);
   EXPECT_EQ(reply.points()[1].state(), rgbd_msg::OCCUPANCY_UNKNOWN);
   EXPECT_EQ(counters.answered, 1u);
@@ -111,6 +112,7 @@ TEST(MapService, BadRequestsGetErrorRepliesAndAreCountedByType) {
     EXPECT_FALSE(reply.ok()) << what;
     EXPECT_FALSE(reply.error().empty()) << what;
     EXPECT_EQ(reply.request_id(), 42u) << what;
+    EXPECT_EQ(reply.frame_id(), "map") << what;  // a refusal names the frame too
   };
   rgbd_msg::MapRequest points = request(rgbd_msg::MAP_QUERY_POINTS);
   points.points().push_back(vec(nan, 0, 0));

@@ -70,8 +70,13 @@ int main(int argc, char** argv) {
 
   std::vector<double> elevation_args;
   double zmin = -10.0, zmax = 10.0;
-  auto* elevation =
-      app.add_subcommand("elevation", "2.5-D height grid: MINX MINY MAXX MAXY CELL_SIZE");
+  auto* elevation = app.add_subcommand(
+      "elevation",
+      "2.5-D height grid: MINX MINY MAXX MAXY CELL_SIZE. Prints the grid of top_z (the top face "
+      "of the highest occupied voxel per cell), then one line per occupied cell: its centre, "
+      "top_z, bottom_z (the bottom face of the lowest occupied voxel), occupied_voxels (at the "
+      "map's resolution) and top_support (those in the top layer: a flat cell supports with all "
+      "its voxel columns, a table edge with a few)");
   elevation->add_option("region", elevation_args, "x-y region and cell size")
       ->required()
       ->expected(5);
@@ -173,6 +178,17 @@ int main(int argc, char** argv) {
         }
       }
       std::printf("\n");
+    }
+    // The columns under the heights, for a foothold planner's checks.
+    std::printf("occupied columns: col row x y top_z bottom_z occupied_voxels top_support\n");
+    for (int row = 0; row < r->rows; ++row) {
+      for (int col = 0; col < r->cols; ++col) {
+        const rgbd::ElevationCell& cell = r->at(col, row);
+        if (cell.state != rgbd::Occupancy::kOccupied) continue;
+        const Eigen::Vector2d centre = r->origin_xy + r->cell_size_m * Eigen::Vector2d(col, row);
+        std::printf("%d %d %.3f %.3f %.3f %.3f %u %u\n", col, row, centre.x(), centre.y(),
+                    cell.top_z, cell.bottom_z, cell.occupied_voxels, cell.top_support);
+      }
     }
   } else if (save->parsed()) {
     auto r = c.save(save_path);

@@ -117,6 +117,18 @@ struct ElevationCell {
   // were observed and all are free; kUnknown: nothing observed in the column.
   Occupancy state = Occupancy::kUnknown;
   float top_z = 0.0f;  // only for kOccupied
+  // Only for kOccupied (0 otherwise), all within [z_min, z_max]. Counts are
+  // in voxels of the map's resolution: a pruned coarser leaf counts as the
+  // voxels of it inside the cell, and a voxel that a cell edge cuts counts
+  // in both cells. They saturate at 2^32 - 1.
+  float bottom_z = 0.0f;         // bottom face of the lowest occupied voxel in the column
+  uint32_t occupied_voxels = 0;  // occupied voxels in the column
+  // Occupied voxels whose top face is within one voxel of top_z (less than
+  // one voxel below it: the top layer). A flat floor or table top supports
+  // with the whole cell, (cell_size_m / resolution_m)^2 when the cells are
+  // aligned with the voxels; a table edge or a thin post with a few voxels
+  // (and then often a bottom_z at the floor beside them).
+  uint32_t top_support = 0;
 };
 struct ElevationAnswer {
   MapVersion version;

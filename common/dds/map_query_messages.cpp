@@ -200,12 +200,22 @@ void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
   reply->grid_cell_size(answer.cell_size_m);
   reply->elevation().clear();
   reply->unknown_cells().clear();
+  reply->elevation_bottom().clear();
+  reply->occupied_voxels().clear();
+  reply->top_support().clear();
   reply->elevation().reserve(answer.cells.size());
   reply->unknown_cells().reserve(answer.cells.size());
+  reply->elevation_bottom().reserve(answer.cells.size());
+  reply->occupied_voxels().reserve(answer.cells.size());
+  reply->top_support().reserve(answer.cells.size());
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   for (const ElevationCell& c : answer.cells) {
-    reply->elevation().push_back(
-        c.state == Occupancy::kOccupied ? c.top_z : std::numeric_limits<float>::quiet_NaN());
+    const bool occupied = c.state == Occupancy::kOccupied;
+    reply->elevation().push_back(occupied ? c.top_z : kNaN);
     reply->unknown_cells().push_back(c.state == Occupancy::kUnknown ? 1 : 0);
+    reply->elevation_bottom().push_back(occupied ? c.bottom_z : kNaN);
+    reply->occupied_voxels().push_back(occupied ? c.occupied_voxels : 0);
+    reply->top_support().push_back(occupied ? c.top_support : 0);
   }
 }
 
@@ -278,7 +288,9 @@ Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer) {
     return Status::failure("elevation reply: grid of " + std::to_string(reply.grid_cols()) + " x " +
                            std::to_string(reply.grid_rows()) + " cells");
   const uint64_t cells = uint64_t{reply.grid_cols()} * reply.grid_rows();
-  if (reply.elevation().size() != cells || reply.unknown_cells().size() != cells)
+  if (reply.elevation().size() != cells || reply.unknown_cells().size() != cells ||
+      reply.elevation_bottom().size() != cells || reply.occupied_voxels().size() != cells ||
+      reply.top_support().size() != cells)
     return Status::failure("elevation reply does not match its grid size");
   answer->cols = static_cast<int>(reply.grid_cols());
   answer->rows = static_cast<int>(reply.grid_rows());
@@ -295,6 +307,9 @@ Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer) {
     } else {
       c.state = Occupancy::kOccupied;
       c.top_z = height;
+      c.bottom_z = reply.elevation_bottom()[i];
+      c.occupied_voxels = reply.occupied_voxels()[i];
+      c.top_support = reply.top_support()[i];
     }
   }
   return Status::success();

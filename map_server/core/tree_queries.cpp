@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 namespace rgbd::map::detail {
 
@@ -208,27 +210,38 @@ Result<BoxAnswer> query_box(const octomap::OcTree& tree, const MapConfig::Limits
   return answer;
 }
 
-Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
-                                       const ElevationQuery& query) {
+namespace {
+
+// Saturating, so that a huge cell of fine voxels reads as "at least this
+// many" instead of wrapping round to a small count.
+uint32_t add_saturated(uint32_t a, uint64_t b) {
+  return static_cast<uint32_t>(std::min<uint64_t>(uint64_t{a} + b, UINT32_MAX));
+}
+
+// The grid of columns every column query (elevation, step height) is
+// computed on: the same validation, limits and reasons (prefixed with
+// `what`), the same cells.
+Result<ElevationAnswer> column_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                    const ElevationQuery& query, const std::string& what) {
   using R = Result<ElevationAnswer>;
   if (!query.min_xy.allFinite() || !query.max_xy.allFinite() || !std::isfinite(query.z_min) ||
       !std::isfinite(query.z_max))
-    return R::failure("elevation query: region not finite");
+    return R::failure(what + ": region not finite");
   if (!(query.max_xy.array() > query.min_xy.array()).all() || !(query.z_max > query.z_min))
-    return R::failure("elevation query: max must exceed min on x, y and z");
+    return R::failure(what + ": max must exceed min on x, y and z");
   if (!(std::isfinite(query.cell_size_m) && query.cell_size_m > 0.0))
-    return R::failure("elevation query: cell_size_m must be finite and > 0");
+    return R::failure(what + ": cell_size_m must be finite and > 0");
   const Eigen::Vector2d extent = query.max_xy - query.min_xy;
   if (std::max(extent.maxCoeff(), query.z_max - query.z_min) > limits.max_region_extent_m)
-    return R::failure("elevation query: an edge exceeds the limit of " +
-                      num(limits.max_region_extent_m) + " m");
+    return R::failure(what + ": an edge exceeds the limit of " + num(limits.max_region_extent_m) +
+                      " m");
   // At least one cell each way, so that a region thinner than a cell (0
   // cells) cannot multiply a huge or infinite count by 0 past the limit.
   const double cols_d = std::max(1.0, std::ceil(extent.x() / query.cell_size_m - 1e-9));
   const double rows_d = std::max(1.0, std::ceil(extent.y() / query.cell_size_m - 1e-9));
   if (!(cols_d * rows_d <= static_cast<double>(limits.max_grid_cells))) {
     std::ostringstream reason;
-    reason << "elevation query: " << cols_d << " x " << rows_d << " cells, more than the limit of "
+    reason << what << ": " << cols_d << " x " << rows_d << " cells, more than the limit of "
            << limits.max_grid_cells;
     return R::failure(reason.str());
   }
@@ -244,18 +257,46 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
                            query.min_xy.y() + answer.rows * query.cell_size_m, query.z_max);
   octomap::OcTreeKey kmin, kmax;
   if (!region_keys(tree, lo, hi, kmin, kmax))
-    return R::failure("elevation query: the region leaves the map's extent");
+    return R::failure(what + ": the region leaves the map's extent");
 
   const double res = tree.getResolution();
-  // Clamped in double before the conversion to int: in units of a tiny cell
-  // a leaf's edge outside the grid is far beyond int (undefined behaviour:
-  // found by fuzz_map_request). first == n or last == -1 leaves the range empty.
+  // The cells [a, b) meets along one axis. Clamped in double before the
+  // conversion to int: in units of a tiny cell a leaf's edge outside the
+  // grid is far beyond int (undefined behaviour: found by fuzz_map_request).
+  // first == n or last == -1 leaves the range empty. A voxel edge on a cell
+  // edge lands a rounding error to either side of it (0.15 / 0.05 is
+  // 3.0000000000000004): a millionth of a cell is ignored, so that such a
+  // voxel is not counted in the neighbouring cell too, unless the span is
+  // itself that thin.
   const auto cell_range = [&](double a, double b, double origin, int n, int& first, int& last) {
-    const double f = std::floor((a - origin) / query.cell_size_m);
-    const double l = std::ceil((b - origin) / query.cell_size_m) - 1.0;
+    const double fa = (a - origin) / query.cell_size_m;
+    const double fb = (b - origin) / query.cell_size_m;
+    double f = std::floor(fa + 1e-6);
+    double l = std::ceil(fb - 1e-6) - 1.0;
+    if (f > l) {
+      f = std::floor(fa);
+      l = std::ceil(fb) - 1.0;
+    }
     first = static_cast<int>(std::clamp(f, 0.0, static_cast<double>(n)));
     last = static_cast<int>(std::clamp(l, -1.0, static_cast<double>(n - 1)));
   };
+  const auto low = [&](unsigned k) { return voxel_low(tree, static_cast<octomap::key_type>(k)); };
+  // How many of a leaf's voxel columns fall into each of its cells along
+  // one axis (index: cell - first); a voxel meeting two cells counts in both.
+  const auto columns_per_cell = [&](const KeySpan& span, double origin, int n, int first,
+                                    std::vector<uint32_t>& out) {
+    const int last = first + static_cast<int>(out.size()) - 1;
+    for (unsigned k = span.lo; k <= span.hi; ++k) {
+      int f, l;
+      cell_range(low(k), low(k) + res, origin, n, f, l);
+      for (int c = std::max(f, first); c <= std::min(l, last); ++c)
+        ++out[static_cast<size_t>(c - first)];
+    }
+  };
+  // The key of each occupied cell's top layer: whether a leaf lies in it is
+  // a comparison of keys, not of heights.
+  std::vector<octomap::key_type> top_key(answer.cells.size(), 0);
+  std::vector<uint32_t> per_col, per_row;
   for (auto it = tree.begin_leafs_bbx(kmin, kmax), end = tree.end_leafs_bbx(); it != end; ++it) {
     const octomap::OcTreeKey index = it.getIndexKey();
     const unsigned depth = it.getDepth();
@@ -264,28 +305,58 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
     const KeySpan sz = leaf_span(index, depth, 2, kmin[2], kmax[2]);
     if (sx.empty() || sy.empty() || sz.empty()) continue;
     int c0, c1, r0, r1;
-    cell_range(voxel_low(tree, static_cast<octomap::key_type>(sx.lo)),
-               voxel_low(tree, static_cast<octomap::key_type>(sx.hi)) + res, query.min_xy.x(),
-               answer.cols, c0, c1);
-    cell_range(voxel_low(tree, static_cast<octomap::key_type>(sy.lo)),
-               voxel_low(tree, static_cast<octomap::key_type>(sy.hi)) + res, query.min_xy.y(),
-               answer.rows, r0, r1);
-    const bool occupied = tree.isNodeOccupied(*it);
-    const float top =
-        static_cast<float>(voxel_low(tree, static_cast<octomap::key_type>(sz.hi)) + res);
+    cell_range(low(sx.lo), low(sx.hi) + res, query.min_xy.x(), answer.cols, c0, c1);
+    cell_range(low(sy.lo), low(sy.hi) + res, query.min_xy.y(), answer.rows, r0, r1);
+    if (c0 > c1 || r0 > r1) continue;
+    if (!tree.isNodeOccupied(*it)) {
+      for (int r = r0; r <= r1; ++r)
+        for (int c = c0; c <= c1; ++c) {
+          ElevationCell& cell = answer.cells[static_cast<size_t>(r) * answer.cols + c];
+          if (cell.state == Occupancy::kUnknown) cell.state = Occupancy::kFree;
+        }
+      continue;
+    }
+    per_col.assign(static_cast<size_t>(c1 - c0 + 1), 0);
+    per_row.assign(static_cast<size_t>(r1 - r0 + 1), 0);
+    columns_per_cell(sx, query.min_xy.x(), answer.cols, c0, per_col);
+    columns_per_cell(sy, query.min_xy.y(), answer.rows, r0, per_row);
+    const auto top_layer = static_cast<octomap::key_type>(sz.hi);
+    const float top = static_cast<float>(low(sz.hi) + res);
+    const float bottom = static_cast<float>(low(sz.lo));
     for (int r = r0; r <= r1; ++r) {
       for (int c = c0; c <= c1; ++c) {
-        ElevationCell& cell = answer.cells[static_cast<size_t>(r) * answer.cols + c];
-        if (occupied) {
-          if (cell.state != Occupancy::kOccupied || top > cell.top_z) cell.top_z = top;
+        const uint64_t columns =
+            uint64_t{per_col[static_cast<size_t>(c - c0)]} * per_row[static_cast<size_t>(r - r0)];
+        if (columns == 0) continue;
+        const size_t i = static_cast<size_t>(r) * answer.cols + c;
+        ElevationCell& cell = answer.cells[i];
+        if (cell.state != Occupancy::kOccupied) {
+          cell = ElevationCell{};
           cell.state = Occupancy::kOccupied;
-        } else if (cell.state == Occupancy::kUnknown) {
-          cell.state = Occupancy::kFree;
+          cell.top_z = top;
+          cell.bottom_z = bottom;
+          top_key[i] = top_layer;
+        } else if (top_layer > top_key[i]) {
+          // A higher layer: what supported the old top lies below it now.
+          cell.top_z = top;
+          cell.top_support = 0;
+          top_key[i] = top_layer;
         }
+        if (bottom < cell.bottom_z) cell.bottom_z = bottom;
+        cell.occupied_voxels = add_saturated(cell.occupied_voxels, columns * sz.count());
+        // Its top layer is one voxel per column.
+        if (top_layer == top_key[i]) cell.top_support = add_saturated(cell.top_support, columns);
       }
     }
   }
   return answer;
+}
+
+}  // namespace
+
+Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                       const ElevationQuery& query) {
+  return column_grid(tree, limits, query, "elevation query");
 }
 
 Result<std::string> serialize_tree(const octomap::OcTree& tree, MapFormat format) {

@@ -7,10 +7,12 @@
 //
 // Properties: nothing crashes, throws or hangs; the reply carries the
 // request's correlation ids and type; a refusal has a reason; answers are
-// consistent with the request (one point per point, a grid of cols x rows,
-// centres within the cap, a saved file inside the map dir); every reply
-// serializes for the reply writer.
+// consistent with the request (one point per point, a grid of cols x rows
+// whose columns' bottoms and counts agree with their tops, centres within the
+// cap, a saved file inside the map dir); every reply serializes for the reply
+// writer.
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -120,8 +122,22 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         RGBD_FUZZ_CHECK(
             cells > 0 && cells <= f.map->config().limits.max_grid_cells,
             std::to_string(reply.grid_cols()) + "x" + std::to_string(reply.grid_rows()));
-        RGBD_FUZZ_CHECK(reply.elevation().size() == cells && reply.unknown_cells().size() == cells,
-                        "grid arrays");
+        RGBD_FUZZ_CHECK(
+            reply.elevation().size() == cells && reply.unknown_cells().size() == cells &&
+                reply.elevation_bottom().size() == cells &&
+                reply.occupied_voxels().size() == cells && reply.top_support().size() == cells,
+            "grid arrays");
+        for (size_t i = 0; i < cells; ++i) {
+          const bool occupied = !std::isnan(reply.elevation()[i]);
+          RGBD_FUZZ_CHECK(occupied != std::isnan(reply.elevation_bottom()[i]),
+                          "bottom of a column");
+          RGBD_FUZZ_CHECK(!occupied || reply.elevation_bottom()[i] < reply.elevation()[i],
+                          "bottom above top");
+          RGBD_FUZZ_CHECK(occupied == (reply.occupied_voxels()[i] > 0), "voxels of a column");
+          RGBD_FUZZ_CHECK(occupied == (reply.top_support()[i] > 0) &&
+                              reply.top_support()[i] <= reply.occupied_voxels()[i],
+                          "top support of a column");
+        }
         break;
       }
       case rgbd_msg::MAP_QUERY_BOX:

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
@@ -181,12 +182,19 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   grid.rows = 2;
   grid.cell_size_m = 0.1;
   grid.origin_xy = {-0.95, 0.05};  // a cell centre
-  grid.cells = {{Occupancy::kOccupied, 0.75f}, {Occupancy::kFree, 0.0f},
-                {Occupancy::kUnknown, 0.0f},   {Occupancy::kOccupied, -0.05f},
-                {Occupancy::kOccupied, 0.0f},  {Occupancy::kFree, 0.0f}};
+  grid.cells = {{Occupancy::kOccupied, 0.75f, 0.0f, 16, 4},
+                {Occupancy::kFree, 0.0f},
+                {Occupancy::kUnknown, 0.0f},
+                {Occupancy::kOccupied, -0.05f, -0.35f, 4000000000u, 3},
+                {Occupancy::kOccupied, 0.0f, -0.05f, 1, 1},
+                {Occupancy::kFree, 0.0f}};
   rgbd_msg::MapReply grid_msg;
   to_msg(grid, &grid_msg);
   EXPECT_EQ(grid_msg.grid_origin_x(), -0.95);  // the centre, not the corner
+  // Columns without an occupied voxel carry no bottom and no counts.
+  EXPECT_TRUE(std::isnan(grid_msg.elevation_bottom()[1]));
+  EXPECT_TRUE(std::isnan(grid_msg.elevation_bottom()[2]));
+  EXPECT_EQ(grid_msg.occupied_voxels()[2], 0u);
   const ElevationAnswer g = reply_round_trip(grid);
   EXPECT_EQ(g.cols, 3);
   EXPECT_EQ(g.rows, 2);
@@ -197,6 +205,9 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
   for (size_t i = 0; i < 6; ++i) {
     EXPECT_EQ(g.cells[i].state, grid.cells[i].state) << i;
     EXPECT_EQ(g.cells[i].top_z, grid.cells[i].top_z) << i;
+    EXPECT_EQ(g.cells[i].bottom_z, grid.cells[i].bottom_z) << i;
+    EXPECT_EQ(g.cells[i].occupied_voxels, grid.cells[i].occupied_voxels) << i;
+    EXPECT_EQ(g.cells[i].top_support, grid.cells[i].top_support) << i;
   }
 
   for (const MapFormat f : {MapFormat::kBinary, MapFormat::kFull}) {
@@ -261,6 +272,20 @@ TEST(WireMapQueries, RepliesNoServerSendsAreRefused) {
   const Status mismatch = from_msg(grid, &g);
   ASSERT_FALSE(mismatch.ok());
   EXPECT_NE(mismatch.error().find("grid size"), std::string::npos) << mismatch.error();
+  // The per-column fields must match the grid as well.
+  grid.unknown_cells().assign(4, 0);
+  grid.elevation_bottom().assign(4, 0.0f);
+  grid.occupied_voxels().assign(4, 1);
+  grid.top_support().assign(4, 1);
+  ASSERT_TRUE(from_msg(grid, &g).ok());
+  grid.occupied_voxels().pop_back();
+  EXPECT_FALSE(from_msg(grid, &g).ok());
+  grid.occupied_voxels().assign(4, 1);
+  grid.top_support().assign(5, 1);
+  EXPECT_FALSE(from_msg(grid, &g).ok());
+  grid.top_support().assign(4, 1);
+  grid.elevation_bottom().clear();
+  EXPECT_FALSE(from_msg(grid, &g).ok());
   grid.grid_cols(std::numeric_limits<uint32_t>::max());
   EXPECT_FALSE(from_msg(grid, &g).ok());
 

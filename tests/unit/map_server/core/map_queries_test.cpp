@@ -150,9 +150,16 @@ TEST(MapQueries, ElevationGridShowsTheDeskTopAndFlagsUnknownCells) {
   EXPECT_EQ(&grid->at(3, 2), &grid->cells[2 * 4 + 3]);
   for (const ElevationCell& c : grid->cells) {
     ASSERT_EQ(c.state, Occupancy::kOccupied);
+    if (&c == &grid->at(0, 0)) continue;
     // The desk top is at 0.74 m: the top face of its voxel is 0.75.
     EXPECT_NEAR(c.top_z, 0.75, 1e-6);
   }
+  // Cell (0, 0) is the column just inside the desk's left side panel (whose
+  // inner face, at x = -0.75, lies on the column's edge): the rays grazing
+  // the panel cleared the desk top's voxel there, and the panel's voxels
+  // below are the column's highest. The desk top of the column beside it
+  // only touches the cell's edge and does not count.
+  EXPECT_NEAR(grid->at(0, 0).top_z, 0.5, 1e-6);
 
   // A strip from in front of the desk over it, past the back wall. The
   // cameras see the floor only under the desk (through its open front; the
@@ -172,6 +179,102 @@ TEST(MapQueries, ElevationGridShowsTheDeskTopAndFlagsUnknownCells) {
   const ElevationCell& top = strip->cells[4];     // y 0.7-0.8, on the desk
   ASSERT_EQ(top.state, Occupancy::kOccupied);
   EXPECT_NEAR(top.top_z, 0.75, 1e-6);
+}
+
+// Exact columns on a hand-made map (test::FloorAndBox): cells of 2 x 2
+// voxels, so cell (c, r) holds voxel columns i = 2c, 2c + 1 and j = 2r, 2r + 1.
+TEST(MapQueries, ElevationColumnsCountTheirVoxelsAndTheTopLayer) {
+  const auto map = test::floor_and_box_map();
+  // The box's 2 x 2 x 2 blocks are single coarser leaves: the counts below
+  // take in the voxels they stand for.
+  int coarse_in_box = 0;
+  map->read_tree([&](const octomap::OcTree& tree, const MapVersion&) {
+    for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it)
+      coarse_in_box += it.getDepth() < 16 && tree.isNodeOccupied(*it) && it.getZ() > 0.0;
+  });
+  EXPECT_EQ(coarse_in_box, 3);
+
+  ElevationQuery q;
+  q.min_xy = {0.0, 0.0};
+  q.max_xy = {1.4, 1.0};
+  q.cell_size_m = 0.1;
+  q.z_min = -0.5;
+  q.z_max = 1.0;
+  auto grid = map->elevation_grid(q);
+  ASSERT_TRUE(grid.ok()) << grid.error();
+  ASSERT_EQ(grid->cols, 14);
+  ASSERT_EQ(grid->rows, 10);
+  const auto expect_cell = [&](int col, int row, float top, float bottom, uint32_t voxels,
+                               uint32_t support, const char* what) {
+    const ElevationCell& c = grid->at(col, row);
+    ASSERT_EQ(c.state, Occupancy::kOccupied) << what;
+    EXPECT_EQ(c.top_z, top) << what;
+    EXPECT_EQ(c.bottom_z, bottom) << what;
+    EXPECT_EQ(c.occupied_voxels, voxels) << what;
+    EXPECT_EQ(c.top_support, support) << what;
+  };
+  // Floor: one layer, all four voxels carry a foot.
+  expect_cell(1, 1, 0.05f, 0.0f, 4, 4, "floor");
+  // On the box (three pruned leaves of 8 voxels): 2 x 2 columns of 6.
+  expect_cell(5, 5, 0.30f, 0.0f, 24, 4, "box top");
+  // The box's edge: 2 columns of the box (6 voxels each), 2 of floor; only
+  // the box's two top voxels support, the lowest voxel is the floor's.
+  expect_cell(4, 5, 0.30f, 0.0f, 14, 2, "box edge");
+  // The box's corner: one box column and three floor voxels.
+  expect_cell(4, 4, 0.30f, 0.0f, 9, 1, "box corner");
+  // The post on the box's far corner: one column up to 0.50 beside three
+  // floor voxels: a single supporting voxel.
+  expect_cell(6, 6, 0.50f, 0.0f, 13, 1, "post");
+  for (int row = 0; row < grid->rows; ++row) {
+    for (const int col : {10, 11}) {
+      EXPECT_EQ(grid->at(col, row).state, Occupancy::kFree) << col << ", " << row;
+      EXPECT_EQ(grid->at(col, row).occupied_voxels, 0u);
+    }
+    for (const int col : {12, 13})
+      EXPECT_EQ(grid->at(col, row).state, Occupancy::kUnknown) << col << ", " << row;
+  }
+
+  // The z range bounds every column: from 0.1 up the floor's column holds
+  // only free voxels, the box's its upper four layers (half of its lowest
+  // pruned leaf is outside); up to 0.2 the box's top is the range's top.
+  q.z_min = 0.1;
+  auto upper = map->elevation_grid(q);
+  ASSERT_TRUE(upper.ok()) << upper.error();
+  EXPECT_EQ(upper->at(1, 1).state, Occupancy::kFree);
+  const ElevationCell& box_upper = upper->at(5, 5);
+  ASSERT_EQ(box_upper.state, Occupancy::kOccupied);
+  EXPECT_EQ(box_upper.top_z, 0.30f);
+  EXPECT_EQ(box_upper.bottom_z, 0.10f);
+  EXPECT_EQ(box_upper.occupied_voxels, 16u);
+  EXPECT_EQ(box_upper.top_support, 4u);
+  q.z_min = -0.5;
+  q.z_max = 0.2;
+  auto lower = map->elevation_grid(q);
+  ASSERT_TRUE(lower.ok()) << lower.error();
+  const ElevationCell& box_lower = lower->at(5, 5);
+  ASSERT_EQ(box_lower.state, Occupancy::kOccupied);
+  EXPECT_EQ(box_lower.top_z, 0.20f);
+  EXPECT_EQ(box_lower.occupied_voxels, 16u);
+  EXPECT_EQ(box_lower.top_support, 4u);
+
+  // Cells of one voxel on the grid's voxel edges (0.05 / 0.05 and the like
+  // round to either side): every voxel lands in its own cell only.
+  q.min_xy = {0.4, 0.4};
+  q.max_xy = {0.7, 0.7};
+  q.cell_size_m = 0.05;
+  q.z_max = 1.0;
+  auto fine = map->elevation_grid(q);
+  ASSERT_TRUE(fine.ok()) << fine.error();
+  ASSERT_EQ(fine->cols, 6);
+  uint64_t total = 0;
+  for (const ElevationCell& c : fine->cells) {
+    total += c.occupied_voxels;
+    EXPECT_LE(c.top_support, 1u);
+  }
+  // 6 x 6 columns: 16 of the box (6 voxels), the post's 4 more, 20 of floor.
+  EXPECT_EQ(total, 16u * 6u + 4u + 20u);
+  EXPECT_EQ(fine->at(0, 0).top_z, 0.05f);  // voxel (8, 8): floor beside the box
+  EXPECT_EQ(fine->at(1, 1).top_z, 0.30f);  // voxel (9, 9): the box
 }
 
 TEST(MapQueries, WholeMapBytesAreOctoMapFiles) {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 #include "common/codecs/encoded_frame.hpp"
 #include "common/sim/synthetic_source.hpp"
@@ -291,6 +292,61 @@ inline std::unique_ptr<OccupancyMap> map_with(size_t n, const MapConfig& config,
     EXPECT_TRUE(st.ok()) << st.error();
   }
   EXPECT_TRUE(map->wait_idle());
+  return map;
+}
+
+// A hand-made map with known heights, for exact column answers. In voxel
+// indices (i, j, k) of 5 cm voxels, voxel (i, j, k) spanning
+// [i, i + 1) x [j, j + 1) x [k, k + 1) * 5 cm:
+//   floor: occupied k = 0 over i, j in [0, 20) (x, y in [0, 1) m, the top
+//          face at 0.05), free k in [1, 4) above it outside the box;
+//   box:   occupied i, j in [9, 13), k in [1, 6) on the floor (x, y in
+//          [0.45, 0.65), the top face at 0.30), whose 2 x 2 x 2 blocks on
+//          even indices OctoMap prunes into coarser leaves;
+//   post:  occupied i = j = 12, k in [6, 10) on the box's corner (top 0.50);
+//   free:  i in [20, 24), j in [0, 20), k in [0, 4) (x in [1.0, 1.2));
+//   everything else unknown.
+struct FloorAndBox {
+  static constexpr double kResolution = 0.05;
+  static constexpr int kFloorEnd = 20;  // floor voxels 0 .. 19
+  static constexpr int kBoxBegin = 9, kBoxEnd = 13, kBoxTopEnd = 6;
+  static constexpr int kPost = 12, kPostTopEnd = 10;
+  static constexpr int kFreeEnd = 24;
+};
+
+inline std::unique_ptr<OccupancyMap> floor_and_box_map(MapConfig config = test_config()) {
+  using B = FloorAndBox;
+  config.tree.resolution_m = B::kResolution;
+  octomap::OcTree tree(B::kResolution);
+  const auto set = [&](int i, int j, int k, bool occupied) {
+    const auto key = [](int v) { return static_cast<octomap::key_type>(32768 + v); };
+    tree.updateNode(octomap::OcTreeKey(key(i), key(j), key(k)), occupied);
+  };
+  const auto in_box = [](int i, int j) {
+    return i >= B::kBoxBegin && i < B::kBoxEnd && j >= B::kBoxBegin && j < B::kBoxEnd;
+  };
+  for (int i = 0; i < B::kFreeEnd; ++i)
+    for (int j = 0; j < B::kFloorEnd; ++j) {
+      if (i >= B::kFloorEnd) {
+        for (int k = 0; k < 4; ++k) set(i, j, k, false);
+        continue;
+      }
+      set(i, j, 0, true);
+      const int top = i == B::kPost && j == B::kPost ? B::kPostTopEnd
+                      : in_box(i, j)                 ? B::kBoxTopEnd
+                                                     : 1;
+      for (int k = 1; k < top; ++k) set(i, j, k, true);
+      for (int k = top; k < 4; ++k) set(i, j, k, false);
+    }
+  tree.prune();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("floor_and_box." + std::to_string(::getpid()) + ".bt"))
+                               .string();
+  EXPECT_TRUE(tree.writeBinary(path));
+  auto map = std::make_unique<OccupancyMap>(config);
+  const Status loaded = map->load(path);
+  EXPECT_TRUE(loaded.ok()) << loaded.error();
+  std::filesystem::remove(path);
   return map;
 }
 

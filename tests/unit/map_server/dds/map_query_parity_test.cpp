@@ -205,7 +205,14 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   for (size_t i = 0; i < cg->cells.size(); ++i) {
     EXPECT_EQ(rg->cells[i].state, cg->cells[i].state) << i;
     EXPECT_EQ(rg->cells[i].top_z, cg->cells[i].top_z) << i;
+    EXPECT_EQ(rg->cells[i].bottom_z, cg->cells[i].bottom_z) << i;
+    EXPECT_EQ(rg->cells[i].occupied_voxels, cg->cells[i].occupied_voxels) << i;
+    EXPECT_EQ(rg->cells[i].top_support, cg->cells[i].top_support) << i;
   }
+  // Not a grid of empty columns: both sides have counts to compare.
+  uint64_t voxels = 0;
+  for (const ElevationCell& c : cg->cells) voxels += c.occupied_voxels;
+  EXPECT_GT(voxels, 100u);
 
   for (const MapFormat f : {MapFormat::kBinary, MapFormat::kFull}) {
     auto cm = core.map_bytes(f);

@@ -66,12 +66,27 @@ TEST(MapService, ElevationReplyIsConsistentWithItsGrid) {
   EXPECT_EQ(cells, 400u);
   EXPECT_EQ(reply.elevation().size(), cells);
   EXPECT_EQ(reply.unknown_cells().size(), cells);
+  EXPECT_EQ(reply.elevation_bottom().size(), cells);
+  EXPECT_EQ(reply.occupied_voxels().size(), cells);
+  EXPECT_EQ(reply.top_support().size(), cells);
   EXPECT_DOUBLE_EQ(reply.grid_origin_x(), -0.95);  // cell centres
+  size_t occupied = 0;
   for (size_t i = 0; i < cells; ++i) {
     if (reply.unknown_cells()[i]) {
       EXPECT_TRUE(std::isnan(reply.elevation()[i]));
     }
+    if (std::isnan(reply.elevation()[i])) {
+      EXPECT_TRUE(std::isnan(reply.elevation_bottom()[i])) << i;
+      EXPECT_EQ(reply.occupied_voxels()[i], 0u) << i;
+      continue;
+    }
+    ++occupied;
+    EXPECT_LT(reply.elevation_bottom()[i], reply.elevation()[i]) << i;
+    EXPECT_GE(reply.occupied_voxels()[i], 1u) << i;
+    EXPECT_GE(reply.top_support()[i], 1u) << i;
+    EXPECT_LE(reply.top_support()[i], reply.occupied_voxels()[i]) << i;
   }
+  EXPECT_GT(occupied, 50u);
 }
 
 // The fields added with the shared vocabulary reach the map: a ray that

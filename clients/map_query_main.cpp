@@ -2,6 +2,7 @@
 // client library) and prints the answer, e.g.
 //   map_query point 1.0 0.2 0.5
 //   map_query elevation -1 -1 1 1 0.05
+//   map_query step -1 -1 1 1 0.05
 //   map_query save /tmp/map.bt
 #include <cstdio>
 #include <fstream>
@@ -38,7 +39,10 @@ int main(int argc, char** argv) {
   options.dds_xml = RGBD_DEFAULT_DDS_XML;
   int64_t timeout_ms = 5000;
   double wait_s = 10.0;
-  CLI::App app{"map_query: occupancy questions to the map server over DDS"};
+  CLI::App app{
+      "map_query: occupancy questions to the map server over DDS. Every answer first says the "
+      "map and graph versions it reflects, the map's resolution and the world frame (frame_id) "
+      "its coordinates and heights are in"};
   app.add_option("--domain", options.domain, "DDS domain id")->capture_default_str();
   app.add_option("--dds-xml", options.dds_xml, "Fast DDS XML profiles")->capture_default_str();
   app.add_option("--dds-profile", options.dds_profile, "participant profile")
@@ -82,6 +86,17 @@ int main(int argc, char** argv) {
       ->expected(5);
   elevation->add_option("--zmin", zmin, "lowest height considered")->capture_default_str();
   elevation->add_option("--zmax", zmax, "highest height considered")->capture_default_str();
+
+  std::vector<double> step_args;
+  auto* step = app.add_subcommand(
+      "step",
+      "largest step: MINX MINY MAXX MAXY CELL_SIZE. On the elevation grid of that region, the "
+      "largest top_z difference between two 4-neighbouring occupied cells (unknown and free "
+      "cells are skipped), the two cells' centres and tops, and how many pairs were compared");
+  step->alias("step-height");
+  step->add_option("region", step_args, "x-y region and cell size")->required()->expected(5);
+  step->add_option("--zmin", zmin, "lowest height considered")->capture_default_str();
+  step->add_option("--zmax", zmax, "highest height considered")->capture_default_str();
 
   std::string save_path;
   auto* save = app.add_subcommand("save", "make the server write its map (.bt or .ot) to FILE");
@@ -190,6 +205,25 @@ int main(int argc, char** argv) {
                     cell.top_z, cell.bottom_z, cell.occupied_voxels, cell.top_support);
       }
     }
+  } else if (step->parsed()) {
+    rgbd::StepHeightQuery q;
+    q.min_xy = {step_args[0], step_args[1]};
+    q.max_xy = {step_args[2], step_args[3]};
+    q.z_min = zmin;
+    q.z_max = zmax;
+    q.cell_size_m = step_args[4];
+    auto r = c.step_height(q);
+    if (!check(r)) return 1;
+    print_versions(*r);
+    if (!r->found) {
+      std::printf("no two neighbouring occupied cells: nothing compared\n");
+    } else {
+      std::printf("largest step %.3f m: from %.3f %.3f (top %.3f) to %.3f %.3f (top %.3f)\n",
+                  r->step_m, r->low.x(), r->low.y(), r->low.z(), r->high.x(), r->high.y(),
+                  r->high.z());
+    }
+    std::printf("%llu pairs of neighbouring occupied cells compared\n",
+                static_cast<unsigned long long>(r->pairs_compared));
   } else if (save->parsed()) {
     auto r = c.save(save_path);
     if (!check(r)) return 1;

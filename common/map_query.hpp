@@ -148,6 +148,34 @@ struct ElevationAnswer {
   }
 };
 
+// --- largest step between neighbouring cells --------------------------------
+// The elevation grid of the same region (the same cells, validation and
+// limits) reduced to where a foot would have to climb most: the largest
+// difference of top_z between two 4-neighbouring cells that are both
+// kOccupied. Unknown and free cells have no height and are skipped.
+struct StepHeightQuery {
+  Eigen::Vector2d min_xy = Eigen::Vector2d::Zero();
+  Eigen::Vector2d max_xy = Eigen::Vector2d::Zero();
+  double cell_size_m = 0.05;
+  double z_min = -1.0;
+  double z_max = 3.0;
+};
+struct StepHeightAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;
+  std::string frame_id;
+  uint64_t pairs_compared = 0;  // 4-neighbouring pairs of occupied cells
+  // false: no two neighbouring cells were both occupied (nothing compared);
+  // step_m, low and high are then 0. A flat region is found, with step 0.
+  bool found = false;
+  double step_m = 0.0;  // high.z() - low.z(), metres, >= 0
+  // The pair's cells: the centre (x, y) of each with its top_z as z, low
+  // the lower one. Of equal steps the first in the grid's order (rows from
+  // min y, x fastest; each cell with its +x, then its +y neighbour).
+  Eigen::Vector3d low = Eigen::Vector3d::Zero();
+  Eigen::Vector3d high = Eigen::Vector3d::Zero();
+};
+
 // --- whole map --------------------------------------------------------------
 enum class MapFormat : uint8_t {
   kBinary,  // OctoMap .bt (writeBinaryConst): occupied/free per voxel, compact
@@ -187,6 +215,7 @@ class MapQuery {
   virtual Result<RayAnswer> cast_ray(const RayQuery& query) const = 0;
   virtual Result<BoxAnswer> query_box(const BoxQuery& query) const = 0;
   virtual Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const = 0;
+  virtual Result<StepHeightAnswer> step_height(const StepHeightQuery& query) const = 0;
   virtual Result<MapBytes> map_bytes(MapFormat format) const = 0;
   virtual Result<MapSummary> summary() const = 0;
 };

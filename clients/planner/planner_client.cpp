@@ -230,6 +230,10 @@ Result<ElevationAnswer> PlannerClient::elevation_grid(const ElevationQuery& quer
   return impl_->ask<ElevationAnswer>(dds::to_msg(query));
 }
 
+Result<StepHeightAnswer> PlannerClient::step_height(const StepHeightQuery& query) const {
+  return impl_->ask<StepHeightAnswer>(dds::to_msg(query));
+}
+
 Result<MapBytes> PlannerClient::map_bytes(MapFormat format) const {
   auto answer = impl_->ask<MapBytes>(dds::map_bytes_request(format));
   if (answer && answer->format != format)

@@ -54,6 +54,7 @@ class PlannerClient : public MapQuery {
   Result<RayAnswer> cast_ray(const RayQuery& query) const override;
   Result<BoxAnswer> query_box(const BoxQuery& query) const override;
   Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const override;
+  Result<StepHeightAnswer> step_height(const StepHeightQuery& query) const override;
   Result<MapBytes> map_bytes(MapFormat format) const override;
   Result<MapSummary> summary() const override;
 

@@ -105,6 +105,14 @@ rgbd_msg::MapRequest to_msg(const ElevationQuery& query) {
   return m;
 }
 
+rgbd_msg::MapRequest to_msg(const StepHeightQuery& query) {
+  rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  m.box_min(to_msg(Eigen::Vector3d(query.min_xy.x(), query.min_xy.y(), query.z_min)));
+  m.box_max(to_msg(Eigen::Vector3d(query.max_xy.x(), query.max_xy.y(), query.z_max)));
+  m.cell_size(query.cell_size_m);
+  return m;
+}
+
 rgbd_msg::MapRequest map_bytes_request(MapFormat format) {
   rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_FULL_MAP);
   m.format(to_msg(format));
@@ -142,6 +150,14 @@ void from_msg(const rgbd_msg::MapRequest& msg, BoxQuery* query) {
 }
 
 void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query) {
+  query->min_xy = {msg.box_min().x(), msg.box_min().y()};
+  query->max_xy = {msg.box_max().x(), msg.box_max().y()};
+  query->z_min = msg.box_min().z();
+  query->z_max = msg.box_max().z();
+  query->cell_size_m = msg.cell_size();
+}
+
+void from_msg(const rgbd_msg::MapRequest& msg, StepHeightQuery* query) {
   query->min_xy = {msg.box_min().x(), msg.box_min().y()};
   query->max_xy = {msg.box_max().x(), msg.box_max().y()};
   query->z_min = msg.box_min().z();
@@ -217,6 +233,15 @@ void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
     reply->occupied_voxels().push_back(occupied ? c.occupied_voxels : 0);
     reply->top_support().push_back(occupied ? c.top_support : 0);
   }
+}
+
+void to_msg(const StepHeightAnswer& answer, rgbd_msg::MapReply* reply) {
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
+  reply->step_found(answer.found);
+  reply->step_height(answer.step_m);
+  reply->step_low(to_msg(answer.low));
+  reply->step_high(to_msg(answer.high));
+  reply->step_pairs(answer.pairs_compared);
 }
 
 void to_msg(MapBytes answer, rgbd_msg::MapReply* reply) {
@@ -312,6 +337,21 @@ Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer) {
       c.top_support = reply.top_support()[i];
     }
   }
+  return Status::success();
+}
+
+Status from_msg(const rgbd_msg::MapReply& reply, StepHeightAnswer* answer) {
+  take_version(reply, answer);
+  if (reply.step_found() != (reply.step_pairs() > 0))
+    return Status::failure(reply.step_found()
+                               ? std::string("step-height reply: a step without a pair compared")
+                               : "step-height reply: " + std::to_string(reply.step_pairs()) +
+                                     " pairs compared and no step");
+  answer->found = reply.step_found();
+  answer->step_m = reply.step_height();
+  answer->low = from_msg(reply.step_low());
+  answer->high = from_msg(reply.step_high());
+  answer->pairs_compared = reply.step_pairs();
   return Status::success();
 }
 

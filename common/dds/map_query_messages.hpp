@@ -31,6 +31,7 @@ rgbd_msg::MapRequest to_msg(const PointsQuery& query);
 rgbd_msg::MapRequest to_msg(const RayQuery& query);
 rgbd_msg::MapRequest to_msg(const BoxQuery& query);
 rgbd_msg::MapRequest to_msg(const ElevationQuery& query);
+rgbd_msg::MapRequest to_msg(const StepHeightQuery& query);
 rgbd_msg::MapRequest map_bytes_request(MapFormat format);
 rgbd_msg::MapRequest summary_request();
 rgbd_msg::MapRequest save_request(const std::string& path);
@@ -41,6 +42,7 @@ void from_msg(const rgbd_msg::MapRequest& msg, PointsQuery* query);
 void from_msg(const rgbd_msg::MapRequest& msg, RayQuery* query);
 void from_msg(const rgbd_msg::MapRequest& msg, BoxQuery* query);
 void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query);
+void from_msg(const rgbd_msg::MapRequest& msg, StepHeightQuery* query);
 
 // --- replies -----------------------------------------------------------------
 // An answer into a reply: the version, the resolution, the frame and that
@@ -49,6 +51,7 @@ void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply);
+void to_msg(const StepHeightAnswer& answer, rgbd_msg::MapReply* reply);
 void to_msg(MapBytes answer, rgbd_msg::MapReply* reply);  // moves the bytes
 void to_msg(const MapSummary& answer, rgbd_msg::MapReply* reply);
 // The map's identity alone (for refusals and SAVE, which carry no answer).
@@ -57,11 +60,12 @@ void set_version(const MapVersion& version, double resolution_m, const std::stri
 
 // The answer a reply carries; fails (with the reason) on what no map server
 // sends: unknown enum values, an elevation grid whose sequences do not match
-// its size.
+// its size, a step found without a pair compared (or the other way round).
 Status from_msg(const rgbd_msg::MapReply& reply, PointsAnswer* answer);
 Status from_msg(const rgbd_msg::MapReply& reply, RayAnswer* answer);
 Status from_msg(const rgbd_msg::MapReply& reply, BoxAnswer* answer);
 Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer);
+Status from_msg(const rgbd_msg::MapReply& reply, StepHeightAnswer* answer);
 Status from_msg(rgbd_msg::MapReply&& reply, MapBytes* answer);  // moves the bytes
 Status from_msg(const rgbd_msg::MapReply& reply, MapSummary* answer);
 

@@ -145,6 +145,12 @@ Result<ElevationAnswer> OccupancyMap::elevation_grid(const ElevationQuery& query
   });
 }
 
+Result<StepHeightAnswer> OccupancyMap::step_height(const StepHeightQuery& query) const {
+  return impl_->query<StepHeightAnswer>([&](const octomap::OcTree& tree) {
+    return detail::step_height(tree, impl_->config.limits, query);
+  });
+}
+
 Result<MapBytes> OccupancyMap::map_bytes(MapFormat format) const {
   return impl_->query<MapBytes>([&](const octomap::OcTree& tree) {
     auto bytes = detail::serialize_tree(tree, format);

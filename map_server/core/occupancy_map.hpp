@@ -94,6 +94,7 @@ class OccupancyMap : public MapQuery {
   Result<RayAnswer> cast_ray(const RayQuery& query) const override;
   Result<BoxAnswer> query_box(const BoxQuery& query) const override;
   Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const override;
+  Result<StepHeightAnswer> step_height(const StepHeightQuery& query) const override;
   Result<MapBytes> map_bytes(MapFormat format) const override;
   // The part of stats() a planner sees (never fails).
   Result<MapSummary> summary() const override;

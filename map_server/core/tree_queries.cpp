@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 namespace rgbd::map::detail {
@@ -357,6 +358,48 @@ Result<ElevationAnswer> column_grid(const octomap::OcTree& tree, const MapConfig
 Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
                                        const ElevationQuery& query) {
   return column_grid(tree, limits, query, "elevation query");
+}
+
+Result<StepHeightAnswer> step_height(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                     const StepHeightQuery& query) {
+  ElevationQuery region;
+  region.min_xy = query.min_xy;
+  region.max_xy = query.max_xy;
+  region.cell_size_m = query.cell_size_m;
+  region.z_min = query.z_min;
+  region.z_max = query.z_max;
+  auto grid = column_grid(tree, limits, region, "step-height query");
+  if (!grid) return Result<StepHeightAnswer>::failure(grid.error());
+  StepHeightAnswer answer;
+  const auto top = [&](int col, int row) -> const ElevationCell* {
+    if (col >= grid->cols || row >= grid->rows) return nullptr;
+    const ElevationCell& c = grid->at(col, row);
+    return c.state == Occupancy::kOccupied ? &c : nullptr;
+  };
+  const auto point = [&](int col, int row, float z) {
+    const Eigen::Vector2d centre = grid->origin_xy + grid->cell_size_m * Eigen::Vector2d(col, row);
+    return Eigen::Vector3d(centre.x(), centre.y(), z);
+  };
+  for (int row = 0; row < grid->rows; ++row) {
+    for (int col = 0; col < grid->cols; ++col) {
+      const ElevationCell* here = top(col, row);
+      if (!here) continue;
+      for (const auto& [ncol, nrow] : {std::pair{col + 1, row}, std::pair{col, row + 1}}) {
+        const ElevationCell* next = top(ncol, nrow);
+        if (!next) continue;
+        ++answer.pairs_compared;
+        // In double: the difference of two floats is exact there.
+        const double step = std::abs(double{next->top_z} - double{here->top_z});
+        if (answer.found && !(step > answer.step_m)) continue;
+        answer.found = true;
+        answer.step_m = step;
+        const bool here_lower = here->top_z <= next->top_z;
+        answer.low = here_lower ? point(col, row, here->top_z) : point(ncol, nrow, next->top_z);
+        answer.high = here_lower ? point(ncol, nrow, next->top_z) : point(col, row, here->top_z);
+      }
+    }
+  }
+  return answer;
 }
 
 Result<std::string> serialize_tree(const octomap::OcTree& tree, MapFormat format) {

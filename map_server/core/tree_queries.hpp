@@ -25,6 +25,8 @@ Result<BoxAnswer> query_box(const octomap::OcTree& tree, const MapConfig::Limits
                             const BoxQuery& query);
 Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapConfig::Limits& limits,
                                        const ElevationQuery& query);
+Result<StepHeightAnswer> step_height(const octomap::OcTree& tree, const MapConfig::Limits& limits,
+                                     const StepHeightQuery& query);
 
 // The tree as file bytes: .bt (writeBinaryConst) or .ot (write).
 Result<std::string> serialize_tree(const octomap::OcTree& tree, MapFormat format);

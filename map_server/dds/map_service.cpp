@@ -61,6 +61,8 @@ const char* query_name(rgbd_msg::MapQueryType type) {
       return "stats";
     case rgbd_msg::MAP_QUERY_SAVE:
       return "save";
+    case rgbd_msg::MAP_QUERY_STEP_HEIGHT:
+      return "step_height";
   }
   return "unknown";
 }
@@ -88,6 +90,9 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
       break;
     case rgbd_msg::MAP_QUERY_ELEVATION:
       answer<ElevationQuery>(request, &reply, [&](const auto& q) { return map.elevation_grid(q); });
+      break;
+    case rgbd_msg::MAP_QUERY_STEP_HEIGHT:
+      answer<StepHeightQuery>(request, &reply, [&](const auto& q) { return map.step_height(q); });
       break;
     case rgbd_msg::MAP_QUERY_FULL_MAP: {
       auto format = dds::map_format_from_msg(request.format());

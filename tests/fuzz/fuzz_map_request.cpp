@@ -8,9 +8,9 @@
 // Properties: nothing crashes, throws or hangs; the reply carries the
 // request's correlation ids and type; a refusal has a reason; answers are
 // consistent with the request (one point per point, a grid of cols x rows
-// whose columns' bottoms and counts agree with their tops, centres within the
-// cap, a saved file inside the map dir); every reply serializes for the reply
-// writer.
+// whose columns' bottoms and counts agree with their tops, a step that is
+// its two cells' difference, centres within the cap, a saved file inside the
+// map dir); every reply serializes for the reply writer.
 
 #include <cmath>
 #include <cstddef>
@@ -138,6 +138,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                               reply.top_support()[i] <= reply.occupied_voxels()[i],
                           "top support of a column");
         }
+        break;
+      }
+      case rgbd_msg::MAP_QUERY_STEP_HEIGHT: {
+        RGBD_FUZZ_CHECK(reply.step_found() == (reply.step_pairs() > 0), "step without pairs");
+        const double step = reply.step_height();
+        RGBD_FUZZ_CHECK(std::isfinite(step) && step >= 0.0, std::to_string(step));
+        RGBD_FUZZ_CHECK(step == reply.step_high().z() - reply.step_low().z(), "step of its cells");
         break;
       }
       case rgbd_msg::MAP_QUERY_BOX:

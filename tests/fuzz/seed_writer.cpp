@@ -216,6 +216,9 @@ void map_request_seeds() {
   elevation.box_max(vec(1, 1, 3));
   elevation.cell_size(0.1);
   put("elevation", elevation);
+  rgbd_msg::MapRequest step = elevation;
+  step.type(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  put("step_height", step);
   put("full_map", request(rgbd_msg::MAP_QUERY_FULL_MAP));
   put("stats", request(rgbd_msg::MAP_QUERY_STATS));
   rgbd_msg::MapRequest save = request(rgbd_msg::MAP_QUERY_SAVE);

@@ -105,6 +105,19 @@ TEST(WireMapQueries, RequestsRoundTripExactly) {
   EXPECT_EQ(grid_out.z_min, grid.z_min);
   EXPECT_EQ(grid_out.z_max, grid.z_max);
 
+  StepHeightQuery step;
+  step.min_xy = {-0.75, 0.25};
+  step.max_xy = {1.5, 2.5};
+  step.cell_size_m = 0.04;
+  step.z_min = -0.3;
+  step.z_max = 2.2;
+  const StepHeightQuery step_out = request_round_trip(step, rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  EXPECT_EQ(step_out.min_xy, step.min_xy);
+  EXPECT_EQ(step_out.max_xy, step.max_xy);
+  EXPECT_EQ(step_out.cell_size_m, step.cell_size_m);
+  EXPECT_EQ(step_out.z_min, step.z_min);
+  EXPECT_EQ(step_out.z_max, step.z_max);
+
   for (const MapFormat f : {MapFormat::kBinary, MapFormat::kFull}) {
     const rgbd_msg::MapRequest m = wire(map_bytes_request(f));
     EXPECT_EQ(m.type(), rgbd_msg::MAP_QUERY_FULL_MAP);
@@ -228,6 +241,29 @@ TEST(WireMapQueries, AnswersRoundTripExactly) {
     EXPECT_EQ(out.frame_id, kFrame);
   }
 
+  StepHeightAnswer step;
+  step.version = kVersion;
+  step.frame_id = kFrame;
+  step.resolution_m = 0.02;
+  step.pairs_compared = (1ull << 35) + 3;
+  step.found = true;
+  step.step_m = double{0.30f} - double{0.05f};
+  step.low = {0.75, 0.65, double{0.05f}};
+  step.high = {0.65, 0.65, double{0.30f}};
+  const StepHeightAnswer st = reply_round_trip(step);
+  EXPECT_EQ(st.version.map_version, kVersion.map_version);
+  EXPECT_EQ(st.version.graph_version, kVersion.graph_version);
+  EXPECT_EQ(st.resolution_m, 0.02);
+  EXPECT_EQ(st.frame_id, kFrame);
+  EXPECT_EQ(st.pairs_compared, step.pairs_compared);
+  EXPECT_TRUE(st.found);
+  EXPECT_EQ(st.step_m, step.step_m);
+  EXPECT_EQ(st.low, step.low);
+  EXPECT_EQ(st.high, step.high);
+  const StepHeightAnswer nothing = reply_round_trip(StepHeightAnswer{});
+  EXPECT_FALSE(nothing.found);
+  EXPECT_EQ(nothing.pairs_compared, 0u);
+
   MapSummary summary;
   summary.version = kVersion;
   summary.frame_id = kFrame;
@@ -288,6 +324,17 @@ TEST(WireMapQueries, RepliesNoServerSendsAreRefused) {
   EXPECT_FALSE(from_msg(grid, &g).ok());
   grid.grid_cols(std::numeric_limits<uint32_t>::max());
   EXPECT_FALSE(from_msg(grid, &g).ok());
+
+  // A step is found exactly when some pair was compared.
+  rgbd_msg::MapReply step;
+  step.step_found(true);
+  StepHeightAnswer st;
+  EXPECT_FALSE(from_msg(step, &st).ok());
+  step.step_found(false);
+  step.step_pairs(4);
+  EXPECT_FALSE(from_msg(step, &st).ok());
+  step.step_found(true);
+  EXPECT_TRUE(from_msg(step, &st).ok());
 
   rgbd_msg::MapReply bytes;
   bytes.octomap_format(static_cast<rgbd_msg::MapFileFormat>(5));

@@ -277,6 +277,105 @@ TEST(MapQueries, ElevationColumnsCountTheirVoxelsAndTheTopLayer) {
   EXPECT_EQ(fine->at(1, 1).top_z, 0.30f);  // voxel (9, 9): the box
 }
 
+// A step's end: a cell's centre (to rounding: origin + col * cell) and its
+// top_z exactly.
+void expect_cell_top(const Eigen::Vector3d& p, double x, double y, float top) {
+  EXPECT_NEAR(p.x(), x, 1e-12);
+  EXPECT_NEAR(p.y(), y, 1e-12);
+  EXPECT_EQ(p.z(), double{top});
+}
+
+// The largest step on the hand-made map is the post's (top 0.50) down to
+// the floor (0.05) beside it; the box's edges (0.30 over 0.05) are lower.
+TEST(MapQueries, StepHeightFindsTheLargestStepBetweenOccupiedNeighbours) {
+  const auto map = test::floor_and_box_map();
+  StepHeightQuery q;
+  q.min_xy = {0.0, 0.0};
+  q.max_xy = {1.4, 1.0};  // 14 x 10 cells: occupied x < 1, free to 1.2, then unknown
+  q.cell_size_m = 0.1;
+  q.z_min = -0.5;
+  q.z_max = 1.0;
+  auto a = map->step_height(q);
+  ASSERT_TRUE(a.ok()) << a.error();
+  EXPECT_EQ(a->frame_id, "map");
+  EXPECT_EQ(a->resolution_m, 0.05);
+  ASSERT_TRUE(a->found);
+  // 10 x 10 occupied cells: 9 pairs along each row and each column.
+  EXPECT_EQ(a->pairs_compared, 180u);
+  EXPECT_EQ(a->step_m, double{0.50f} - double{0.05f});
+  // The post's cell (6, 6) and its +x neighbour, the first of its two
+  // floor neighbours in the grid's order.
+  expect_cell_top(a->high, 0.65, 0.65, 0.50f);
+  expect_cell_top(a->low, 0.75, 0.65, 0.05f);
+
+  // Without the post's column (y up to 0.6): the box's edge over the floor;
+  // the first such pair is below the box's corner, cell (4, 3) to (4, 4).
+  q.max_xy = {1.4, 0.6};
+  auto box = map->step_height(q);
+  ASSERT_TRUE(box.ok()) << box.error();
+  ASSERT_TRUE(box->found);
+  EXPECT_EQ(box->step_m, double{0.30f} - double{0.05f});
+  expect_cell_top(box->low, 0.45, 0.35, 0.05f);
+  expect_cell_top(box->high, 0.45, 0.45, 0.30f);
+  EXPECT_EQ(box->pairs_compared, 6u * 9u + 10u * 5u);
+
+  // A column of floor cells beside free and unknown ones: only the floor's
+  // own pairs are compared, and the floor is flat.
+  q.min_xy = {0.9, 0.0};
+  q.max_xy = {1.3, 1.0};
+  auto edge = map->step_height(q);
+  ASSERT_TRUE(edge.ok()) << edge.error();
+  ASSERT_TRUE(edge->found);
+  EXPECT_EQ(edge->pairs_compared, 9u);
+  EXPECT_EQ(edge->step_m, 0.0);
+
+  // Free and unknown cells only: nothing to compare, and the answer says so.
+  q.min_xy = {1.0, 0.0};
+  q.max_xy = {1.4, 1.0};
+  auto none = map->step_height(q);
+  ASSERT_TRUE(none.ok()) << none.error();
+  EXPECT_FALSE(none->found);
+  EXPECT_EQ(none->pairs_compared, 0u);
+  EXPECT_EQ(none->step_m, 0.0);
+}
+
+TEST(MapQueries, StepHeightRefusesBadRegionsLikeTheElevationGrid) {
+  const OccupancyMap& map = desk_map();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto expect_refused = [&](const StepHeightQuery& q, const std::string& reason) {
+    auto a = map.step_height(q);
+    ASSERT_FALSE(a.ok()) << reason;
+    EXPECT_EQ(a.error().rfind("step-height query: ", 0), 0u) << a.error();
+    EXPECT_NE(a.error().find(reason), std::string::npos) << a.error();
+  };
+  StepHeightQuery q;
+  q.max_xy = {1, 1};
+  q.min_xy = {nan, 0};
+  expect_refused(q, "region not finite");
+  q.min_xy = {0, 0};
+  q.z_max = std::numeric_limits<double>::infinity();
+  expect_refused(q, "region not finite");
+  q.z_max = 3.0;
+  q.max_xy = {0, 1};
+  expect_refused(q, "max must exceed min");
+  q.max_xy = {1, 1};
+  q.z_max = q.z_min;
+  expect_refused(q, "max must exceed min");
+  q.z_max = 3.0;
+  for (const double cell : {0.0, -0.1, nan}) {
+    q.cell_size_m = cell;
+    expect_refused(q, "cell_size_m must be finite and > 0");
+  }
+  q.cell_size_m = 1e-5;
+  expect_refused(q, "more than the limit of 1000000");
+  q.cell_size_m = 0.1;
+  q.max_xy = {1000, 1};
+  expect_refused(q, "an edge exceeds the limit of 50 m");
+  q.min_xy = {4e9, 0};
+  q.max_xy = {4e9 + 1, 1};
+  expect_refused(q, "the region leaves the map's extent");
+}
+
 TEST(MapQueries, WholeMapBytesAreOctoMapFiles) {
   auto bt = desk_map().map_bytes(MapFormat::kBinary);
   auto ot = desk_map().map_bytes(MapFormat::kFull);

@@ -214,6 +214,33 @@ TEST_F(MapQueryParity, EveryAnswerIsIdenticalFieldByField) {
   for (const ElevationCell& c : cg->cells) voxels += c.occupied_voxels;
   EXPECT_GT(voxels, 100u);
 
+  StepHeightQuery step;
+  step.min_xy = grid.min_xy;
+  step.max_xy = grid.max_xy;
+  step.cell_size_m = grid.cell_size_m;
+  auto cst = core.step_height(step);
+  auto rst = remote.step_height(step);
+  ASSERT_TRUE(cst.ok() && rst.ok()) << rst.error();
+  EXPECT_TRUE(cst->found);
+  EXPECT_GT(cst->pairs_compared, 100u);
+  EXPECT_EQ(rst->found, cst->found);
+  EXPECT_EQ(rst->step_m, cst->step_m);
+  EXPECT_EQ(rst->low, cst->low);
+  EXPECT_EQ(rst->high, cst->high);
+  EXPECT_EQ(rst->pairs_compared, cst->pairs_compared);
+  EXPECT_EQ(rst->resolution_m, cst->resolution_m);
+  expect_same_version(rst->version, cst->version);
+  expect_same_frame(*rst, *cst);
+  // Nothing to compare in unknown space, on both sides alike.
+  step.min_xy = {10.0, 10.0};
+  step.max_xy = {11.0, 11.0};
+  auto cnone = core.step_height(step);
+  auto rnone = remote.step_height(step);
+  ASSERT_TRUE(cnone.ok() && rnone.ok()) << rnone.error();
+  EXPECT_FALSE(cnone->found);
+  EXPECT_FALSE(rnone->found);
+  EXPECT_EQ(rnone->pairs_compared, 0u);
+
   for (const MapFormat f : {MapFormat::kBinary, MapFormat::kFull}) {
     auto cm = core.map_bytes(f);
     auto rm = remote.map_bytes(f);
@@ -255,6 +282,14 @@ TEST_F(MapQueryParity, RefusalsCarryTheCoresReason) {
   grid.max_xy = {1e4, 1e4};
   grid.cell_size_m = 0.01;
   expect_same_refusal(core.elevation_grid(grid), remote.elevation_grid(grid), "huge grid");
+  StepHeightQuery step;
+  step.min_xy = grid.min_xy;
+  step.max_xy = grid.max_xy;
+  step.cell_size_m = grid.cell_size_m;
+  expect_same_refusal(core.step_height(step), remote.step_height(step), "huge step region");
+  step.max_xy = {1.0, 1.0};
+  step.min_xy = {0.0, nan};
+  expect_same_refusal(core.step_height(step), remote.step_height(step), "NaN step region");
   // The server goes on answering.
   EXPECT_TRUE(remote.summary().ok());
 }

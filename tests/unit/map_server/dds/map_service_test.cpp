@@ -89,6 +89,41 @@ TEST(MapService, ElevationReplyIsConsistentWithItsGrid) {
   EXPECT_GT(occupied, 50u);
 }
 
+TEST(MapService, StepHeightIsAnsweredOnTheElevationGridOfItsRegion) {
+  rgbd_msg::MapRequest r = request(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  r.box_min(vec(-1, 0.3, -0.2));
+  r.box_max(vec(0, 1.5, 1.2));
+  r.cell_size(0.1);
+  ServiceCounters counters;
+  const rgbd_msg::MapReply reply = answer_request(desk_map(), r, {}, &counters);
+  ASSERT_TRUE(reply.ok()) << reply.error();
+  EXPECT_EQ(reply.type(), rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  EXPECT_EQ(reply.frame_id(), "map");
+  StepHeightQuery q;
+  q.min_xy = {-1, 0.3};
+  q.max_xy = {0, 1.5};
+  q.cell_size_m = 0.1;
+  q.z_min = -0.2;
+  q.z_max = 1.2;
+  auto expected = desk_map().step_height(q);
+  ASSERT_TRUE(expected.ok()) << expected.error();
+  // From the floor in front of the desk up to its top, at least.
+  ASSERT_TRUE(expected->found);
+  EXPECT_GT(expected->step_m, 0.5);
+  EXPECT_TRUE(reply.step_found());
+  EXPECT_EQ(reply.step_height(), expected->step_m);
+  EXPECT_EQ(reply.step_pairs(), expected->pairs_compared);
+  EXPECT_EQ(reply.step_low().z(), expected->low.z());
+  EXPECT_EQ(reply.step_high().x(), expected->high.x());
+  EXPECT_EQ(counters.answered, 1u);
+
+  r.cell_size(0.0);
+  const rgbd_msg::MapReply refused = answer_request(desk_map(), r, {}, &counters);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error(), "step-height query: cell_size_m must be finite and > 0");
+  EXPECT_EQ(counters.refused["step_height"], 1u);
+}
+
 // The fields added with the shared vocabulary reach the map: a ray that
 // ignores unknown space, and the map file in either format.
 TEST(MapService, IgnoreUnknownAndTheMapFormatTravelInTheRequest) {

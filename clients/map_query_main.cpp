@@ -2,6 +2,7 @@
 // client library) and prints the answer, e.g.
 //   map_query point 1.0 0.2 0.5
 //   map_query elevation -1 -1 1 1 0.05
+//   map_query step -1 -1 1 1 0.05
 //   map_query save /tmp/map.bt
 #include <cstdio>
 #include <fstream>
@@ -18,9 +19,10 @@ using rgbd::planner::PlannerClient;
 
 template <typename Answer>
 void print_versions(const Answer& a) {
-  std::printf("map version %llu, graph version %llu, resolution %.3f m\n",
+  std::printf("map version %llu, graph version %llu, resolution %.3f m, frame %s\n",
               static_cast<unsigned long long>(a.version.map_version),
-              static_cast<unsigned long long>(a.version.graph_version), a.resolution_m);
+              static_cast<unsigned long long>(a.version.graph_version), a.resolution_m,
+              a.frame_id.c_str());
 }
 
 template <typename T>
@@ -37,7 +39,10 @@ int main(int argc, char** argv) {
   options.dds_xml = RGBD_DEFAULT_DDS_XML;
   int64_t timeout_ms = 5000;
   double wait_s = 10.0;
-  CLI::App app{"map_query: occupancy questions to the map server over DDS"};
+  CLI::App app{
+      "map_query: occupancy questions to the map server over DDS. Every answer first says the "
+      "map and graph versions it reflects, the map's resolution and the world frame (frame_id) "
+      "its coordinates and heights are in"};
   app.add_option("--domain", options.domain, "DDS domain id")->capture_default_str();
   app.add_option("--dds-xml", options.dds_xml, "Fast DDS XML profiles")->capture_default_str();
   app.add_option("--dds-profile", options.dds_profile, "participant profile")
@@ -69,13 +74,29 @@ int main(int argc, char** argv) {
 
   std::vector<double> elevation_args;
   double zmin = -10.0, zmax = 10.0;
-  auto* elevation =
-      app.add_subcommand("elevation", "2.5-D height grid: MINX MINY MAXX MAXY CELL_SIZE");
+  auto* elevation = app.add_subcommand(
+      "elevation",
+      "2.5-D height grid: MINX MINY MAXX MAXY CELL_SIZE. Prints the grid of top_z (the top face "
+      "of the highest occupied voxel per cell), then one line per occupied cell: its centre, "
+      "top_z, bottom_z (the bottom face of the lowest occupied voxel), occupied_voxels (at the "
+      "map's resolution) and top_support (those in the top layer: a flat cell supports with all "
+      "its voxel columns, a table edge with a few)");
   elevation->add_option("region", elevation_args, "x-y region and cell size")
       ->required()
       ->expected(5);
   elevation->add_option("--zmin", zmin, "lowest height considered")->capture_default_str();
   elevation->add_option("--zmax", zmax, "highest height considered")->capture_default_str();
+
+  std::vector<double> step_args;
+  auto* step = app.add_subcommand(
+      "step",
+      "largest step: MINX MINY MAXX MAXY CELL_SIZE. On the elevation grid of that region, the "
+      "largest top_z difference between two 4-neighbouring occupied cells (unknown and free "
+      "cells are skipped), the two cells' centres and tops, and how many pairs were compared");
+  step->alias("step-height");
+  step->add_option("region", step_args, "x-y region and cell size")->required()->expected(5);
+  step->add_option("--zmin", zmin, "lowest height considered")->capture_default_str();
+  step->add_option("--zmax", zmax, "highest height considered")->capture_default_str();
 
   std::string save_path;
   auto* save = app.add_subcommand("save", "make the server write its map (.bt or .ot) to FILE");
@@ -173,6 +194,36 @@ int main(int argc, char** argv) {
       }
       std::printf("\n");
     }
+    // The columns under the heights, for a foothold planner's checks.
+    std::printf("occupied columns: col row x y top_z bottom_z occupied_voxels top_support\n");
+    for (int row = 0; row < r->rows; ++row) {
+      for (int col = 0; col < r->cols; ++col) {
+        const rgbd::ElevationCell& cell = r->at(col, row);
+        if (cell.state != rgbd::Occupancy::kOccupied) continue;
+        const Eigen::Vector2d centre = r->origin_xy + r->cell_size_m * Eigen::Vector2d(col, row);
+        std::printf("%d %d %.3f %.3f %.3f %.3f %u %u\n", col, row, centre.x(), centre.y(),
+                    cell.top_z, cell.bottom_z, cell.occupied_voxels, cell.top_support);
+      }
+    }
+  } else if (step->parsed()) {
+    rgbd::StepHeightQuery q;
+    q.min_xy = {step_args[0], step_args[1]};
+    q.max_xy = {step_args[2], step_args[3]};
+    q.z_min = zmin;
+    q.z_max = zmax;
+    q.cell_size_m = step_args[4];
+    auto r = c.step_height(q);
+    if (!check(r)) return 1;
+    print_versions(*r);
+    if (!r->found) {
+      std::printf("no two neighbouring occupied cells: nothing compared\n");
+    } else {
+      std::printf("largest step %.3f m: from %.3f %.3f (top %.3f) to %.3f %.3f (top %.3f)\n",
+                  r->step_m, r->low.x(), r->low.y(), r->low.z(), r->high.x(), r->high.y(),
+                  r->high.z());
+    }
+    std::printf("%llu pairs of neighbouring occupied cells compared\n",
+                static_cast<unsigned long long>(r->pairs_compared));
   } else if (save->parsed()) {
     auto r = c.save(save_path);
     if (!check(r)) return 1;

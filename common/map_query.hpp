@@ -32,8 +32,11 @@ struct MapVersion {
 enum class Occupancy : uint8_t { kUnknown, kFree, kOccupied };
 const char* to_string(Occupancy occupancy);  // "unknown", "free", "occupied"
 
-// Every answer carries the version of the map it was computed on and the
-// map's voxel edge (resolution_m, metres).
+// Every answer carries the version of the map it was computed on, the
+// map's voxel edge (resolution_m, metres) and frame_id: the name of the
+// world frame its coordinates and heights are in (the frame of the keyframe
+// poses the map is built from; MapConfig::frame_id, "map" by default), so
+// that a planner transforming into its own frames never has to assume it.
 
 // --- occupancy of points ----------------------------------------------------
 struct PointsQuery {
@@ -46,6 +49,7 @@ struct PointOccupancy {
 struct PointsAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   std::vector<PointOccupancy> points;  // parallel to the query's points
 };
 
@@ -67,6 +71,7 @@ const char* to_string(RayOutcome outcome);  // "hit", "no_hit", "unknown"
 struct RayAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   RayOutcome outcome = RayOutcome::kNoHit;
   // kHit / kUnknown: centre of the voxel where the ray stopped; kNoHit:
   // origin + max range along the direction.
@@ -85,6 +90,7 @@ struct BoxQuery {
 struct BoxAnswer {
   MapVersion version;
   double resolution_m = 0.0;  // the voxel edge the counts are in
+  std::string frame_id;
   uint64_t occupied = 0;
   uint64_t free = 0;
   uint64_t unknown = 0;
@@ -111,10 +117,23 @@ struct ElevationCell {
   // were observed and all are free; kUnknown: nothing observed in the column.
   Occupancy state = Occupancy::kUnknown;
   float top_z = 0.0f;  // only for kOccupied
+  // Only for kOccupied (0 otherwise), all within [z_min, z_max]. Counts are
+  // in voxels of the map's resolution: a pruned coarser leaf counts as the
+  // voxels of it inside the cell, and a voxel that a cell edge cuts counts
+  // in both cells. They saturate at 2^32 - 1.
+  float bottom_z = 0.0f;         // bottom face of the lowest occupied voxel in the column
+  uint32_t occupied_voxels = 0;  // occupied voxels in the column
+  // Occupied voxels whose top face is within one voxel of top_z (less than
+  // one voxel below it: the top layer). A flat floor or table top supports
+  // with the whole cell, (cell_size_m / resolution_m)^2 when the cells are
+  // aligned with the voxels; a table edge or a thin post with a few voxels
+  // (and then often a bottom_z at the floor beside them).
+  uint32_t top_support = 0;
 };
 struct ElevationAnswer {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   int cols = 0;  // along x
   int rows = 0;  // along y
   double cell_size_m = 0.0;
@@ -129,6 +148,34 @@ struct ElevationAnswer {
   }
 };
 
+// --- largest step between neighbouring cells --------------------------------
+// The elevation grid of the same region (the same cells, validation and
+// limits) reduced to where a foot would have to climb most: the largest
+// difference of top_z between two 4-neighbouring cells that are both
+// kOccupied. Unknown and free cells have no height and are skipped.
+struct StepHeightQuery {
+  Eigen::Vector2d min_xy = Eigen::Vector2d::Zero();
+  Eigen::Vector2d max_xy = Eigen::Vector2d::Zero();
+  double cell_size_m = 0.05;
+  double z_min = -1.0;
+  double z_max = 3.0;
+};
+struct StepHeightAnswer {
+  MapVersion version;
+  double resolution_m = 0.0;
+  std::string frame_id;
+  uint64_t pairs_compared = 0;  // 4-neighbouring pairs of occupied cells
+  // false: no two neighbouring cells were both occupied (nothing compared);
+  // step_m, low and high are then 0. A flat region is found, with step 0.
+  bool found = false;
+  double step_m = 0.0;  // high.z() - low.z(), metres, >= 0
+  // The pair's cells: the centre (x, y) of each with its top_z as z, low
+  // the lower one. Of equal steps the first in the grid's order (rows from
+  // min y, x fastest; each cell with its +x, then its +y neighbour).
+  Eigen::Vector3d low = Eigen::Vector3d::Zero();
+  Eigen::Vector3d high = Eigen::Vector3d::Zero();
+};
+
 // --- whole map --------------------------------------------------------------
 enum class MapFormat : uint8_t {
   kBinary,  // OctoMap .bt (writeBinaryConst): occupied/free per voxel, compact
@@ -138,6 +185,7 @@ const char* to_string(MapFormat format);  // "binary", "full"
 struct MapBytes {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   MapFormat format = MapFormat::kBinary;
   std::vector<uint8_t> bytes;  // the file's contents
 };
@@ -148,6 +196,7 @@ struct MapBytes {
 struct MapSummary {
   MapVersion version;
   double resolution_m = 0.0;
+  std::string frame_id;
   uint64_t keyframes = 0;       // keyframes in the map
   uint64_t tree_nodes = 0;      // of the published tree
   uint64_t memory_bytes = 0;    // the published tree plus the kept keyframe clouds
@@ -166,6 +215,7 @@ class MapQuery {
   virtual Result<RayAnswer> cast_ray(const RayQuery& query) const = 0;
   virtual Result<BoxAnswer> query_box(const BoxQuery& query) const = 0;
   virtual Result<ElevationAnswer> elevation_grid(const ElevationQuery& query) const = 0;
+  virtual Result<StepHeightAnswer> step_height(const StepHeightQuery& query) const = 0;
   virtual Result<MapBytes> map_bytes(MapFormat format) const = 0;
   virtual Result<MapSummary> summary() const = 0;
 };

@@ -105,6 +105,14 @@ rgbd_msg::MapRequest to_msg(const ElevationQuery& query) {
   return m;
 }
 
+rgbd_msg::MapRequest to_msg(const StepHeightQuery& query) {
+  rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  m.box_min(to_msg(Eigen::Vector3d(query.min_xy.x(), query.min_xy.y(), query.z_min)));
+  m.box_max(to_msg(Eigen::Vector3d(query.max_xy.x(), query.max_xy.y(), query.z_max)));
+  m.cell_size(query.cell_size_m);
+  return m;
+}
+
 rgbd_msg::MapRequest map_bytes_request(MapFormat format) {
   rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_FULL_MAP);
   m.format(to_msg(format));
@@ -149,16 +157,26 @@ void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query) {
   query->cell_size_m = msg.cell_size();
 }
 
+void from_msg(const rgbd_msg::MapRequest& msg, StepHeightQuery* query) {
+  query->min_xy = {msg.box_min().x(), msg.box_min().y()};
+  query->max_xy = {msg.box_max().x(), msg.box_max().y()};
+  query->z_min = msg.box_min().z();
+  query->z_max = msg.box_max().z();
+  query->cell_size_m = msg.cell_size();
+}
+
 // --- replies -------------------------------------------------------------------
 
-void set_version(const MapVersion& version, double resolution_m, rgbd_msg::MapReply* reply) {
+void set_version(const MapVersion& version, double resolution_m, const std::string& frame_id,
+                 rgbd_msg::MapReply* reply) {
   reply->map_version(version.map_version);
   reply->graph_version(version.graph_version);
   reply->resolution(resolution_m);
+  reply->frame_id(frame_id);
 }
 
 void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->points().clear();
   reply->points().reserve(answer.points.size());
   for (const PointOccupancy& p : answer.points) {
@@ -170,7 +188,7 @@ void to_msg(const PointsAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->ray_result(answer.outcome == RayOutcome::kHit     ? rgbd_msg::OCCUPANCY_OCCUPIED
                     : answer.outcome == RayOutcome::kNoHit ? rgbd_msg::OCCUPANCY_FREE
                                                            : rgbd_msg::OCCUPANCY_UNKNOWN);
@@ -179,7 +197,7 @@ void to_msg(const RayAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->occupied(answer.occupied);
   reply->free(answer.free);
   reply->unknown(answer.unknown);
@@ -190,7 +208,7 @@ void to_msg(const BoxAnswer& answer, rgbd_msg::MapReply* reply) {
 }
 
 void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->grid_cols(static_cast<uint32_t>(answer.cols));
   reply->grid_rows(static_cast<uint32_t>(answer.rows));
   reply->grid_origin_x(answer.origin_xy.x());
@@ -198,23 +216,42 @@ void to_msg(const ElevationAnswer& answer, rgbd_msg::MapReply* reply) {
   reply->grid_cell_size(answer.cell_size_m);
   reply->elevation().clear();
   reply->unknown_cells().clear();
+  reply->elevation_bottom().clear();
+  reply->occupied_voxels().clear();
+  reply->top_support().clear();
   reply->elevation().reserve(answer.cells.size());
   reply->unknown_cells().reserve(answer.cells.size());
+  reply->elevation_bottom().reserve(answer.cells.size());
+  reply->occupied_voxels().reserve(answer.cells.size());
+  reply->top_support().reserve(answer.cells.size());
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   for (const ElevationCell& c : answer.cells) {
-    reply->elevation().push_back(
-        c.state == Occupancy::kOccupied ? c.top_z : std::numeric_limits<float>::quiet_NaN());
+    const bool occupied = c.state == Occupancy::kOccupied;
+    reply->elevation().push_back(occupied ? c.top_z : kNaN);
     reply->unknown_cells().push_back(c.state == Occupancy::kUnknown ? 1 : 0);
+    reply->elevation_bottom().push_back(occupied ? c.bottom_z : kNaN);
+    reply->occupied_voxels().push_back(occupied ? c.occupied_voxels : 0);
+    reply->top_support().push_back(occupied ? c.top_support : 0);
   }
 }
 
+void to_msg(const StepHeightAnswer& answer, rgbd_msg::MapReply* reply) {
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
+  reply->step_found(answer.found);
+  reply->step_height(answer.step_m);
+  reply->step_low(to_msg(answer.low));
+  reply->step_high(to_msg(answer.high));
+  reply->step_pairs(answer.pairs_compared);
+}
+
 void to_msg(MapBytes answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->octomap(std::move(answer.bytes));
   reply->octomap_format(to_msg(answer.format));
 }
 
 void to_msg(const MapSummary& answer, rgbd_msg::MapReply* reply) {
-  set_version(answer.version, answer.resolution_m, reply);
+  set_version(answer.version, answer.resolution_m, answer.frame_id, reply);
   reply->keyframes(answer.keyframes);
   reply->nodes(answer.tree_nodes);
   reply->memory_bytes(answer.memory_bytes);
@@ -228,6 +265,7 @@ void take_version(const rgbd_msg::MapReply& reply, Answer* answer) {
   answer->version.map_version = reply.map_version();
   answer->version.graph_version = reply.graph_version();
   answer->resolution_m = reply.resolution();
+  answer->frame_id = reply.frame_id();
 }
 
 }  // namespace
@@ -275,7 +313,9 @@ Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer) {
     return Status::failure("elevation reply: grid of " + std::to_string(reply.grid_cols()) + " x " +
                            std::to_string(reply.grid_rows()) + " cells");
   const uint64_t cells = uint64_t{reply.grid_cols()} * reply.grid_rows();
-  if (reply.elevation().size() != cells || reply.unknown_cells().size() != cells)
+  if (reply.elevation().size() != cells || reply.unknown_cells().size() != cells ||
+      reply.elevation_bottom().size() != cells || reply.occupied_voxels().size() != cells ||
+      reply.top_support().size() != cells)
     return Status::failure("elevation reply does not match its grid size");
   answer->cols = static_cast<int>(reply.grid_cols());
   answer->rows = static_cast<int>(reply.grid_rows());
@@ -292,8 +332,26 @@ Status from_msg(const rgbd_msg::MapReply& reply, ElevationAnswer* answer) {
     } else {
       c.state = Occupancy::kOccupied;
       c.top_z = height;
+      c.bottom_z = reply.elevation_bottom()[i];
+      c.occupied_voxels = reply.occupied_voxels()[i];
+      c.top_support = reply.top_support()[i];
     }
   }
+  return Status::success();
+}
+
+Status from_msg(const rgbd_msg::MapReply& reply, StepHeightAnswer* answer) {
+  take_version(reply, answer);
+  if (reply.step_found() != (reply.step_pairs() > 0))
+    return Status::failure(reply.step_found()
+                               ? std::string("step-height reply: a step without a pair compared")
+                               : "step-height reply: " + std::to_string(reply.step_pairs()) +
+                                     " pairs compared and no step");
+  answer->found = reply.step_found();
+  answer->step_m = reply.step_height();
+  answer->low = from_msg(reply.step_low());
+  answer->high = from_msg(reply.step_high());
+  answer->pairs_compared = reply.step_pairs();
   return Status::success();
 }
 

@@ -52,6 +52,7 @@ struct OccupancyMap::Impl {
       if (answer) {
         answer->version = v;
         answer->resolution_m = config.tree.resolution_m;
+        answer->frame_id = config.frame_id;
       }
       return answer;
     });
@@ -144,6 +145,12 @@ Result<ElevationAnswer> OccupancyMap::elevation_grid(const ElevationQuery& query
   });
 }
 
+Result<StepHeightAnswer> OccupancyMap::step_height(const StepHeightQuery& query) const {
+  return impl_->query<StepHeightAnswer>([&](const octomap::OcTree& tree) {
+    return detail::step_height(tree, impl_->config.limits, query);
+  });
+}
+
 Result<MapBytes> OccupancyMap::map_bytes(MapFormat format) const {
   return impl_->query<MapBytes>([&](const octomap::OcTree& tree) {
     auto bytes = detail::serialize_tree(tree, format);
@@ -174,6 +181,7 @@ Result<MapSummary> OccupancyMap::summary() const {
   MapSummary out;
   out.version = s.version;
   out.resolution_m = s.resolution_m;
+  out.frame_id = impl_->config.frame_id;
   out.keyframes = s.keyframes;
   out.tree_nodes = s.tree_nodes;
   out.memory_bytes = s.tree_memory_bytes + s.cloud_memory_bytes;

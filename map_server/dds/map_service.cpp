@@ -61,6 +61,8 @@ const char* query_name(rgbd_msg::MapQueryType type) {
       return "stats";
     case rgbd_msg::MAP_QUERY_SAVE:
       return "save";
+    case rgbd_msg::MAP_QUERY_STEP_HEIGHT:
+      return "step_height";
   }
   return "unknown";
 }
@@ -73,7 +75,7 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
   reply.type(request.type());
   reply.ok(true);
   // Refusals carry the map's version too.
-  dds::set_version(map.version(), map.config().tree.resolution_m, &reply);
+  dds::set_version(map.version(), map.config().tree.resolution_m, map.config().frame_id, &reply);
   if (counters) ++counters->requests;
 
   switch (request.type()) {
@@ -88,6 +90,9 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
       break;
     case rgbd_msg::MAP_QUERY_ELEVATION:
       answer<ElevationQuery>(request, &reply, [&](const auto& q) { return map.elevation_grid(q); });
+      break;
+    case rgbd_msg::MAP_QUERY_STEP_HEIGHT:
+      answer<StepHeightQuery>(request, &reply, [&](const auto& q) { return map.step_height(q); });
       break;
     case rgbd_msg::MAP_QUERY_FULL_MAP: {
       auto format = dds::map_format_from_msg(request.format());
@@ -112,7 +117,7 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
         reply.error(saved.error());
         break;
       }
-      dds::set_version(before, map.config().tree.resolution_m, &reply);
+      dds::set_version(before, map.config().tree.resolution_m, map.config().frame_id, &reply);
       reply.saved_path(*target);
       break;
     }

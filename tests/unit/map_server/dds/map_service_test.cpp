@@ -49,6 +49,7 @@ TEST(MapService, RepliesCarryCorrelationAndVersions) {
   EXPECT_EQ(reply.type(), rgbd_msg::MAP_QUERY_POINTS);
   EXPECT_EQ(reply.map_version(), desk_map().version().map_version);
   EXPECT_GT(reply.map_version(), 0u);
+  EXPECT_EQ(reply.frame_id(), "map");
   ASSERT_EQ(reply.points().size(), 2u);
   EXPECT_EQ(reply.points()[1].state(), rgbd_msg::OCCUPANCY_UNKNOWN);
   EXPECT_EQ(counters.answered, 1u);
@@ -65,12 +66,62 @@ TEST(MapService, ElevationReplyIsConsistentWithItsGrid) {
   EXPECT_EQ(cells, 400u);
   EXPECT_EQ(reply.elevation().size(), cells);
   EXPECT_EQ(reply.unknown_cells().size(), cells);
+  EXPECT_EQ(reply.elevation_bottom().size(), cells);
+  EXPECT_EQ(reply.occupied_voxels().size(), cells);
+  EXPECT_EQ(reply.top_support().size(), cells);
   EXPECT_DOUBLE_EQ(reply.grid_origin_x(), -0.95);  // cell centres
+  size_t occupied = 0;
   for (size_t i = 0; i < cells; ++i) {
     if (reply.unknown_cells()[i]) {
       EXPECT_TRUE(std::isnan(reply.elevation()[i]));
     }
+    if (std::isnan(reply.elevation()[i])) {
+      EXPECT_TRUE(std::isnan(reply.elevation_bottom()[i])) << i;
+      EXPECT_EQ(reply.occupied_voxels()[i], 0u) << i;
+      continue;
+    }
+    ++occupied;
+    EXPECT_LT(reply.elevation_bottom()[i], reply.elevation()[i]) << i;
+    EXPECT_GE(reply.occupied_voxels()[i], 1u) << i;
+    EXPECT_GE(reply.top_support()[i], 1u) << i;
+    EXPECT_LE(reply.top_support()[i], reply.occupied_voxels()[i]) << i;
   }
+  EXPECT_GT(occupied, 50u);
+}
+
+TEST(MapService, StepHeightIsAnsweredOnTheElevationGridOfItsRegion) {
+  rgbd_msg::MapRequest r = request(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  r.box_min(vec(-1, 0.3, -0.2));
+  r.box_max(vec(0, 1.5, 1.2));
+  r.cell_size(0.1);
+  ServiceCounters counters;
+  const rgbd_msg::MapReply reply = answer_request(desk_map(), r, {}, &counters);
+  ASSERT_TRUE(reply.ok()) << reply.error();
+  EXPECT_EQ(reply.type(), rgbd_msg::MAP_QUERY_STEP_HEIGHT);
+  EXPECT_EQ(reply.frame_id(), "map");
+  StepHeightQuery q;
+  q.min_xy = {-1, 0.3};
+  q.max_xy = {0, 1.5};
+  q.cell_size_m = 0.1;
+  q.z_min = -0.2;
+  q.z_max = 1.2;
+  auto expected = desk_map().step_height(q);
+  ASSERT_TRUE(expected.ok()) << expected.error();
+  // From the floor in front of the desk up to its top, at least.
+  ASSERT_TRUE(expected->found);
+  EXPECT_GT(expected->step_m, 0.5);
+  EXPECT_TRUE(reply.step_found());
+  EXPECT_EQ(reply.step_height(), expected->step_m);
+  EXPECT_EQ(reply.step_pairs(), expected->pairs_compared);
+  EXPECT_EQ(reply.step_low().z(), expected->low.z());
+  EXPECT_EQ(reply.step_high().x(), expected->high.x());
+  EXPECT_EQ(counters.answered, 1u);
+
+  r.cell_size(0.0);
+  const rgbd_msg::MapReply refused = answer_request(desk_map(), r, {}, &counters);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error(), "step-height query: cell_size_m must be finite and > 0");
+  EXPECT_EQ(counters.refused["step_height"], 1u);
 }
 
 // The fields added with the shared vocabulary reach the map: a ray that
@@ -111,6 +162,7 @@ TEST(MapService, BadRequestsGetErrorRepliesAndAreCountedByType) {
     EXPECT_FALSE(reply.ok()) << what;
     EXPECT_FALSE(reply.error().empty()) << what;
     EXPECT_EQ(reply.request_id(), 42u) << what;
+    EXPECT_EQ(reply.frame_id(), "map") << what;  // a refusal names the frame too
   };
   rgbd_msg::MapRequest points = request(rgbd_msg::MAP_QUERY_POINTS);
   points.points().push_back(vec(nan, 0, 0));

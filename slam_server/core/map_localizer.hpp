@@ -26,7 +26,8 @@ struct RelocalizationConfig {
   DescriptorPoseConfig search;
   // A sharp frame that VO tracks well but the map holds by fewer features
   // than this has likely inherited a wrong pose (from a blurred frame):
-  // search the whole map for it, as for a lost one. 0: never.
+  // search the whole map for it, as for a lost one. 0: never (nor without
+  // relocalization).
   int reanchor_below_map_matches = 40;
 };
 

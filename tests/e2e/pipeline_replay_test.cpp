@@ -98,5 +98,31 @@ TEST_F(PipelineReplay, Fr1OverDdsLosesNothingAndMatchesTheOfflineRun) {
   EXPECT_LE(ate_dds->stats.rmse, 0.013);
 }
 
+// The agent knows its robot (the walking scene's mounting) and sends it with
+// every frame: the server maps in that frame with no flag of its own, the
+// first camera 0.40 m above the ground and looking 20 deg down.
+TEST_F(PipelineReplay, TheAgentsRobotDescriptionGivesTheServersMapFrame) {
+  test::ChildProcess server({kBin + "/slam_server", "--dds", "--domain", domain_, "--dds-xml", kXml,
+                             "--trajectory", path("walk.txt")},
+                            path("walk_server.log"));
+  test::ChildProcess agent(
+      {kBin + "/sensor_agent", "--source", "synthetic:messor_crawl", "--frames", "30", "--pace",
+       "reliable", "--domain", domain_, "--dds-xml", kXml},
+      path("walk_agent.log"));
+  ASSERT_EQ(agent.wait(300s), 0) << agent.output();
+  ASSERT_EQ(server.wait(120s), 0) << server.output();
+  EXPECT_NE(agent.output().find("robot 'messor2'"), std::string::npos) << agent.output();
+  EXPECT_NE(server.output().find("map frame: robot 'the agent's' (sent by the agent)"),
+            std::string::npos)
+      << server.output();
+  auto walk = read_trajectory(path("walk.txt"));
+  ASSERT_TRUE(walk.ok()) << walk.error();
+  ASSERT_EQ(walk->size(), 30u);
+  const Pose& first = walk->front().T_world_cam;
+  EXPECT_NEAR(first.translation().z(), 0.40, 0.005);
+  const Eigen::Vector3d ahead = first.linear().col(2);  // the optical axis in the map
+  EXPECT_NEAR(std::asin(-ahead.z()) * 180.0 / M_PI, 20.0, 1.0);
+}
+
 }  // namespace
 }  // namespace rgbd

@@ -139,6 +139,13 @@ void print_summary(const rgbd::slam::SlamPipeline& pipeline, uint64_t bad_frames
                "pose\n",
                static_cast<unsigned long long>(c.reanchored),
                static_cast<unsigned long long>(c.reanchor_refused));
+  const rgbd::slam::MapFrame& frame = pipeline.map_frame();
+  std::fprintf(stderr,
+               "map frame '%s': gravity from %s%s; frames whose accelerometer contradicted the "
+               "mounting: %llu\n",
+               frame.robot().map_frame.c_str(), frame.gravity_source(),
+               frame.settled() ? " (settled)" : "",
+               static_cast<unsigned long long>(c.gravity_refused));
   std::fprintf(stderr, "dense alignment: %llu frames refined, %llu refused (feature pose kept)\n",
                static_cast<unsigned long long>(c.dense_refined),
                static_cast<unsigned long long>(c.dense_refused));

@@ -326,6 +326,9 @@ ProcessStatusRecord SlamNode::Impl::status_record() const {
     s.events["blurred_frames"] = c.blurred;
     s.events["keyframes_deferred_blurred"] = c.deferred_keyframes;
     s.events["loops_closed"] = c.loop_closures;
+    s.events["reanchored"] = c.reanchored;
+    // Frames whose accelerometer contradicted the robot's mounting.
+    s.events["gravity_refused"] = c.gravity_refused;
   }
   return s;
 }

@@ -267,5 +267,27 @@ TEST(ViewerModel, CountersJsonCarriesBrowserCounters) {
   EXPECT_EQ(j["uptime_s"], 2.5);
 }
 
+TEST(ViewerModel, PosesTheSnapshotAndTheCountersNameTheMapFrame) {
+  Recorder rec;
+  ViewerModel model("v", {}, rec.sink());
+  model.on_pose(pose_at(0, 0));  // a hand-held camera: the first camera's frame
+  PoseRecord up = pose_at(1, 0.1);
+  up.frame_id = "map";
+  up.gravity_aligned = true;
+  model.on_pose(up);
+  ASSERT_EQ(rec.messages.size(), 2u);
+  EXPECT_EQ(json::parse(rec.messages[0]->bytes)["gravity_aligned"], false);
+  const json live = json::parse(rec.messages[1]->bytes);
+  EXPECT_EQ(live["frame"], "map");
+  EXPECT_EQ(live["gravity_aligned"], true);
+  const Snapshot s = model.snapshot(1);
+  const json trajectory = json::parse(s.messages[1]->bytes);
+  ASSERT_EQ(trajectory["type"], "trajectory");
+  EXPECT_EQ(trajectory["gravity_aligned"], true);
+  EXPECT_EQ(trajectory["frame"], "map");
+  const json counters = json::parse(model.counters_json({0, 0}, 1.0));
+  EXPECT_EQ(counters["gravity_aligned"], true);
+}
+
 }  // namespace
 }  // namespace rgbd::viewer

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
 #include <future>
 #include <map>
 #include <mutex>
@@ -46,16 +47,23 @@ struct PlannerClient::Impl {
   std::atomic<int64_t> timeout_ms{2000};
 
   mutable std::mutex mutex;
+  std::condition_variable slot_freed;                            // counters.in_flight went down
   std::map<uint64_t, std::promise<rgbd_msg::MapReply>> pending;  // guarded by mutex
   std::set<uint64_t> late_probes;  // probes given up on (guarded by mutex): not stray
   ClientCounters counters;         // guarded by mutex
 
-  // Replies to every client arrive here; ours go to their waiting caller.
+  // Our replies (every client's without filter_replies) arrive here; each
+  // goes to its waiting caller.
   void dispatch() {
     while (!stop) {
       auto reply = replies->take(50ms);
-      if (!reply || reply->client_id() != options.client_id) continue;
+      if (!reply) continue;
       std::lock_guard<std::mutex> lock(mutex);
+      ++counters.replies_taken;
+      if (reply->client_id() != options.client_id) {
+        ++counters.foreign_replies;
+        continue;
+      }
       auto it = pending.find(reply->request_id());
       if (it == pending.end()) {
         if (late_probes.erase(reply->request_id()) == 0) ++counters.stray_replies;
@@ -66,8 +74,54 @@ struct PlannerClient::Impl {
     }
   }
 
+  // Claims one of the max_in_flight slots, waiting for one until
+  // `deadline`; `counted`: a caller's request (waits and refusals count),
+  // not a probe. Any thread, without `mutex` held.
+  bool acquire_slot(std::chrono::steady_clock::time_point deadline, bool counted) {
+    std::unique_lock<std::mutex> lock(mutex);
+    const auto free = [&] { return counters.in_flight < options.max_in_flight; };
+    if (!free()) {
+      if (counted) ++counters.in_flight_waits;
+      if (!slot_freed.wait_until(lock, deadline, free)) {
+        if (counted) ++counters.in_flight_rejected;
+        return false;
+      }
+    }
+    ++counters.in_flight;
+    counters.max_in_flight_seen = std::max(counters.max_in_flight_seen, counters.in_flight);
+    return true;
+  }
+
+  // Holds a slot from acquire_slot() until the reply came or was given up.
+  class Slot {
+   public:
+    explicit Slot(Impl* impl) : impl_(impl) {}
+    ~Slot() {
+      {
+        std::lock_guard<std::mutex> lock(impl_->mutex);
+        --impl_->counters.in_flight;
+      }
+      impl_->slot_freed.notify_one();
+    }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+
+   private:
+    Impl* impl_;
+  };
+
   Result<rgbd_msg::MapReply> call(rgbd_msg::MapRequest request) {
     using R = Result<rgbd_msg::MapReply>;
+    // The timeout covers the wait for a slot too: the caller's budget.
+    const auto timeout = std::chrono::milliseconds(timeout_ms.load());
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    if (!acquire_slot(deadline, true)) {
+      return R::failure(
+          "too many map requests in flight: " + std::to_string(options.max_in_flight) +
+          " awaited their replies and none came within " + std::to_string(timeout.count()) +
+          " ms; not sent");
+    }
+    const Slot slot(this);
     const uint64_t id = next_id++;
     request.client_id(options.client_id);
     request.request_id(id);
@@ -83,8 +137,7 @@ struct PlannerClient::Impl {
       pending.erase(id);
       return R::failure("map request not sent: " + sent.error());
     }
-    const auto timeout = std::chrono::milliseconds(timeout_ms.load());
-    if (answer.wait_for(timeout) != std::future_status::ready) {
+    if (answer.wait_until(deadline) != std::future_status::ready) {
       std::lock_guard<std::mutex> lock(mutex);
       // The reply may have arrived just now; then it is ours after all.
       if (answer.wait_for(0ms) != std::future_status::ready) {
@@ -115,6 +168,8 @@ struct PlannerClient::Impl {
   // query of the caller's: only `probes` counts it, and a late answer is
   // dropped quietly.
   bool probe(std::chrono::milliseconds timeout) {
+    if (!acquire_slot(std::chrono::steady_clock::now() + timeout, false)) return false;
+    const Slot slot(this);
     rgbd_msg::MapRequest request = dds::summary_request();
     const uint64_t id = next_id++;
     request.client_id(options.client_id);
@@ -169,10 +224,14 @@ PlannerClient::~PlannerClient() {
 Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOptions& options) {
   using R = Result<std::unique_ptr<PlannerClient>>;
   if (options.timeout <= 0ms) return R::failure("timeout must be > 0");
+  if (options.max_in_flight == 0) return R::failure("max_in_flight must be > 0");
   std::unique_ptr<PlannerClient> client(new PlannerClient());
   Impl& c = *client->impl_;
   c.options = options;
   if (c.options.client_id.empty()) c.options.client_id = default_client_id();
+  if (c.options.filter_replies && c.options.client_id.find('\'') != std::string::npos)
+    return R::failure("client_id must not contain ' (it is the reply filter's SQL literal): " +
+                      c.options.client_id);
   c.timeout_ms = options.timeout.count();
   auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
   if (!participant) return R::failure(participant.error());
@@ -181,8 +240,16 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
       Impl::RequestPub::create(*c.participant, dds::kTopicMapRequest, dds::TopicQos::service());
   if (!requests) return R::failure(requests.error());
   c.requests = std::move(requests.value());
-  auto replies =
-      Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service());
+  auto replies = [&] {
+    if (!c.options.filter_replies)
+      return Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service());
+    // The id becomes an SQL string literal, which has no escape for '.
+    dds::ContentFilter own;
+    own.expression = "client_id = %0";
+    own.parameters = {"'" + c.options.client_id + "'"};
+    return Impl::ReplySub::create_filtered(*c.participant, dds::kTopicMapReply,
+                                           dds::TopicQos::service(), own);
+  }();
   if (!replies) return R::failure(replies.error());
   c.replies = std::move(replies.value());
   c.dispatcher = std::thread([&c] { c.dispatch(); });

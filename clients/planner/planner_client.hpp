@@ -24,8 +24,17 @@ struct ClientOptions {
   std::string dds_xml;  // deploy/dds/*.xml
   std::string dds_profile = "rgbd_one_host";
   uint32_t domain = 0;
-  std::string client_id;  // "" = host name + pid
+  std::string client_id;  // "" = host name + pid; no single quote (it is an SQL literal)
   std::chrono::milliseconds timeout{2000};
+  // Requests of this client awaiting their reply at once, over all threads
+  // (> 0). One more waits for a slot, within its own timeout, and fails with
+  // "too many map requests in flight" when none frees in time: a burst of
+  // planner threads cannot pile up unbounded work at the server.
+  size_t max_in_flight = 32;
+  // Only this client's replies reach it (a content filter on map/reply that
+  // the server's writer applies). false: every client's replies arrive and
+  // the others' are dropped here, the old path, kept for measurements.
+  bool filter_replies = true;
 };
 
 struct ClientCounters {
@@ -36,6 +45,14 @@ struct ClientCounters {
   uint64_t errors = 0;         // replies with ok == false, or that do not decode
   uint64_t stray_replies = 0;  // for this client, but nobody waits (late or unknown id)
   uint64_t mismatched = 0;     // reply of another query type than its request id asked
+  // Samples the reply reader took from DDS, ours or not, and of those the
+  // ones for another client (0 with filter_replies: the filter holds).
+  uint64_t replies_taken = 0;
+  uint64_t foreign_replies = 0;
+  uint64_t in_flight = 0;           // requests (and probes) awaiting a reply now
+  uint64_t max_in_flight_seen = 0;  // the most at once so far (<= max_in_flight)
+  uint64_t in_flight_waits = 0;     // requests that waited for a free slot
+  uint64_t in_flight_rejected = 0;  // of those, failed: no slot within the timeout (not sent)
 };
 
 class PlannerClient : public MapQuery {

@@ -12,6 +12,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 
 #include "common/dds/participant.hpp"
 #include "common/dds/participant_impl.hpp"
@@ -218,6 +219,12 @@ class ReaderImpl : public fdds::DataReaderListener {
       std::lock_guard<std::mutex> lock(participant_->mutex());
       participant_->subscriber()->delete_datareader(reader_);
     }
+    if (filtered_ != nullptr) {
+      // Before the related topic: Fast DDS refuses to delete a topic a
+      // content-filtered topic still refers to.
+      std::lock_guard<std::mutex> lock(participant_->mutex());
+      participant_->participant()->delete_contentfilteredtopic(filtered_);
+    }
     if (buffer_ != nullptr) type_.delete_data(buffer_);
     participant_->release_topic(topic_);
   }
@@ -266,6 +273,7 @@ class ReaderImpl : public fdds::DataReaderListener {
   fdds::TypeSupport type_;
   void* buffer_ = nullptr;  // guarded by drain_mutex_
   fdds::DataReader* reader_ = nullptr;
+  fdds::ContentFilteredTopic* filtered_ = nullptr;
   bool stopped_ = false;  // guarded by drain_mutex_
   std::mutex drain_mutex_;
   std::atomic<bool> pending_{false};  // a drain() found drain_mutex_ busy
@@ -282,8 +290,12 @@ ReaderCore::~ReaderCore() = default;
 Result<std::unique_ptr<ReaderCore>> ReaderCore::create(Participant& participant,
                                                        const std::string& topic_name,
                                                        fdds::TopicDataType* type,
-                                                       const TopicQos& qos, ReaderSink sink) {
+                                                       const TopicQos& qos, ReaderSink sink,
+                                                       const ContentFilter* filter) {
   using R = Result<std::unique_ptr<ReaderCore>>;
+  // Names of content-filtered topics are unique per participant and never
+  // on the wire (discovery carries the related topic's name).
+  static std::atomic<uint64_t> filtered_topics{0};
   auto topic = participant.impl()->acquire_topic(topic_name, type);
   if (!topic) return R::failure(topic.error());
   auto impl = std::make_unique<ReaderImpl>(participant.impl(), *topic, std::move(sink),
@@ -295,8 +307,20 @@ Result<std::unique_ptr<ReaderCore>> ReaderCore::create(Participant& participant,
   apply_common(qos, q);
   {
     std::lock_guard<std::mutex> lock(participant.impl()->mutex());
+    fdds::TopicDescription* description = *topic;
+    if (filter != nullptr) {
+      const std::string name =
+          topic_name + "/filtered/" + std::to_string(filtered_topics.fetch_add(1));
+      impl->filtered_ = participant.impl()->participant()->create_contentfilteredtopic(
+          name, *topic, filter->expression, filter->parameters);
+      if (impl->filtered_ == nullptr) {
+        return R::failure("cannot create the content filter '" + filter->expression + "' on " +
+                          topic_name + " (bad expression, field or parameter)");
+      }
+      description = impl->filtered_;
+    }
     impl->reader_ = participant.impl()->subscriber()->create_datareader(
-        *topic, q, impl.get(),
+        description, q, impl.get(),
         fdds::StatusMask::data_available()
             << fdds::StatusMask::subscription_matched() << fdds::StatusMask::sample_lost()
             << fdds::StatusMask::liveliness_changed());

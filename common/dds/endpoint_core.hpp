@@ -61,11 +61,13 @@ struct ReaderSink {
 // One DataReader on one topic; the listener only takes and hands on.
 class ReaderCore {
  public:
-  // Takes ownership of `type` (a new PubSubType). Start-up thread.
+  // Takes ownership of `type` (a new PubSubType). With `filter`, the reader
+  // is on a content-filtered topic over `topic`. Start-up thread.
   static Result<std::unique_ptr<ReaderCore>> create(Participant& participant,
                                                     const std::string& topic,
                                                     eprosima::fastdds::dds::TopicDataType* type,
-                                                    const TopicQos& qos, ReaderSink sink);
+                                                    const TopicQos& qos, ReaderSink sink,
+                                                    const ContentFilter* filter = nullptr);
   ~ReaderCore();
   // Blocks until at least `count` writers matched. Any thread.
   bool wait_for_matched(size_t count, std::chrono::milliseconds timeout) const;

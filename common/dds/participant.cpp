@@ -9,6 +9,7 @@
 
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 
@@ -31,8 +32,10 @@ class TestLoss {
   explicit TestLoss(double percent) : probability_(percent / 100.0) {}
 
   bool drop(const uint8_t* buffer, uint32_t length) {
-    const Kind kind = classify(buffer, length);
+    uint64_t data = 0;
+    const Kind kind = classify(buffer, length, &data);
     if (kind == Kind::kBuiltin) return false;
+    data_submessages_ += data;
     bool dropped = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -48,7 +51,8 @@ class TestLoss {
   }
 
   TestLossCounts counts() const {
-    return {datagrams_.load(), dropped_.load(), frag_datagrams_.load(), frag_dropped_.load()};
+    return {datagrams_.load(), dropped_.load(), frag_datagrams_.load(), frag_dropped_.load(),
+            data_submessages_.load()};
   }
 
  private:
@@ -57,8 +61,9 @@ class TestLoss {
   // Walks the RTPS submessages (RTPS 2.x, section 9.4): a datagram is a user
   // one when any DATA, DATA_FRAG, HEARTBEAT(_FRAG), ACKNACK, NACK_FRAG or GAP
   // in it names a writer outside the built-in entities (entity kind with
-  // both top bits set: discovery, liveliness).
-  static Kind classify(const uint8_t* buffer, uint32_t length) {
+  // both top bits set: discovery, liveliness). Adds its user DATA and
+  // DATA_FRAG submessages to `*data`.
+  static Kind classify(const uint8_t* buffer, uint32_t length, uint64_t* data) {
     constexpr uint32_t kHeader = 20;  // "RTPS", version, vendor, GUID prefix
     if (length < kHeader || buffer[0] != 'R' || buffer[1] != 'T' || buffer[2] != 'P' ||
         buffer[3] != 'S')
@@ -90,6 +95,7 @@ class TestLoss {
           break;
       }
       if (writer_at != 0 && writer_at + 4 <= length && (buffer[writer_at + 3] & 0xC0) != 0xC0) {
+        if (id == 0x15 || id == 0x16) ++*data;
         if (id == 0x16) return Kind::kUserFrag;
         kind = Kind::kUser;
       }
@@ -108,6 +114,7 @@ class TestLoss {
   std::atomic<uint64_t> dropped_{0};
   std::atomic<uint64_t> frag_datagrams_{0};
   std::atomic<uint64_t> frag_dropped_{0};
+  std::atomic<uint64_t> data_submessages_{0};
 };
 
 ParticipantImpl::~ParticipantImpl() {
@@ -214,6 +221,14 @@ Result<fdds::DomainParticipantQos> lossy_qos(const std::string& profile,
 }
 
 }  // namespace
+
+void disable_intraprocess_delivery_for_tests() {
+  namespace xml = eprosima::fastrtps::xmlparser;
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      xml::XMLProfileManager::library_settings();
+  settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  xml::XMLProfileManager::library_settings(settings);
+}
 
 Status validate_test_loss_percent(double percent) {
   if (std::isfinite(percent) && percent >= 0.0 && percent <= 100.0) return Status::success();

@@ -34,7 +34,19 @@ struct TestLossCounts {
   uint64_t dropped = 0;         // of those, dropped
   uint64_t frag_datagrams = 0;  // datagrams with a DATA_FRAG (large samples: frames, keyframes)
   uint64_t frag_dropped = 0;
+  // DATA and DATA_FRAG submessages of user writers in the datagrams sent: a
+  // sample sent to two readers counts twice, one a writer filtered out for
+  // a reader (a GAP instead) not at all.
+  uint64_t data_submessages = 0;
 };
+
+// FOR TESTS ONLY: Fast DDS delivers between endpoints of one process
+// without a transport by default, and then a writer never applies its
+// readers' content filters (the readers do). Turning that off for the whole
+// process lets a single test watch what a writer sends to readers of
+// another participant as it would to another process. Call before the
+// first participant is created. Any thread.
+void disable_intraprocess_delivery_for_tests();
 
 // Fails, saying why, unless 0 <= `percent` <= 100. Any thread.
 Status validate_test_loss_percent(double percent);

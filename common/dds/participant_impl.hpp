@@ -36,6 +36,7 @@ class ParticipantImpl {
   // The registered type support of `type_name` (for createData()).
   eprosima::fastdds::dds::TypeSupport type(const std::string& type_name);
 
+  eprosima::fastdds::dds::DomainParticipant* participant() const { return participant_; }
   eprosima::fastdds::dds::Publisher* publisher() const { return publisher_; }
   eprosima::fastdds::dds::Subscriber* subscriber() const { return subscriber_; }
   // Serializes entity creation and deletion on this participant.

@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cstdint>
+#include <string>
+#include <vector>
 
 namespace rgbd::dds {
 
@@ -22,7 +24,8 @@ enum class QosKind {
   // Reliable, transient-local, keep-last 1: the newest status counters.
   kStatus,
   // Reliable, volatile, keep-last `depth`: request/reply. A writer never
-  // blocks (a caller has one request in flight, so `depth` is never reached);
+  // blocks (a planner client has at most its max_in_flight requests, 32 by
+  // default, awaiting replies, so `depth` is never reached);
   // KEEP_ALL here timed out ~2 % of map requests at 120 requests/s with the
   // reader far from full (map_query_benchmark), a Fast DDS 2.9 quirk.
   kService,
@@ -56,12 +59,24 @@ struct TopicQos {
     return {QosKind::kLatched, depth, std::chrono::milliseconds(5000), {}};
   }
   static TopicQos status() { return {QosKind::kStatus, 1, std::chrono::milliseconds(1000), {}}; }
-  // The depth must exceed the replies written between two heartbeats (100 ms)
-  // to every client (each reads all replies): 8 clients at ~6000 replies/s
-  // lost 1 of 16 000 with 256.
+  // The depth must exceed the replies written between two heartbeats (100 ms):
+  // 8 clients at ~6000 replies/s lost 1 of 16 000 with 256 when each read
+  // all replies (before the reply filter).
   static TopicQos service(int32_t depth = 1024) {
     return {QosKind::kService, depth, std::chrono::milliseconds(1000), {}};
   }
+};
+
+// A reader's content filter: DDS SQL over the sample's fields, e.g.
+// "client_id = %0" with the parameter "'planner-3'" (string parameters are
+// SQL literals, quoted). A writer that learns the filter in discovery (Fast
+// DDS 2.9: the default SQL filter, a writer in another process, no data
+// sharing, no multicast reader) evaluates it once per sample and sends the
+// reader only what passes; otherwise the reader evaluates it on arrival.
+// Either way the reader never takes what fails it.
+struct ContentFilter {
+  std::string expression;
+  std::vector<std::string> parameters;
 };
 
 // rgbd/frames: the agent's writer and the SLAM server's reader share this

@@ -41,15 +41,18 @@ class Subscriber {
   static Result<std::unique_ptr<Subscriber>> create(Participant& participant,
                                                     const std::string& topic, const TopicQos& qos,
                                                     size_t queue_capacity = 8) {
-    std::unique_ptr<Subscriber> sub(new Subscriber(qos, queue_capacity));
-    Subscriber* self = sub.get();
-    detail::ReaderSink sink;
-    sink.accept = [self](void* sample) { self->accept(std::move(*static_cast<Sample*>(sample))); };
-    auto core = detail::ReaderCore::create(
-        participant, topic, new detail::CheckedType<PubSubType>(), qos, std::move(sink));
-    if (!core) return Result<std::unique_ptr<Subscriber>>::failure(core.error());
-    sub->core_ = std::move(core.value());
-    return Result<std::unique_ptr<Subscriber>>(std::move(sub));
+    return create_impl(participant, topic, qos, queue_capacity, nullptr);
+  }
+
+  // The same on a content-filtered view of `topic`: only samples passing
+  // `filter` are taken (and counted in counters().received); a writer in
+  // another process then sends this reader nothing else. Start-up thread.
+  static Result<std::unique_ptr<Subscriber>> create_filtered(Participant& participant,
+                                                             const std::string& topic,
+                                                             const TopicQos& qos,
+                                                             const ContentFilter& filter,
+                                                             size_t queue_capacity = 8) {
+    return create_impl(participant, topic, qos, queue_capacity, &filter);
   }
 
   ~Subscriber() {
@@ -108,6 +111,21 @@ class Subscriber {
   Subscriber(const TopicQos& qos, size_t capacity)
       : live_(qos.kind == QosKind::kLive),
         queue_(!live_ ? std::numeric_limits<size_t>::max() : (capacity == 0 ? 1 : capacity)) {}
+
+  static Result<std::unique_ptr<Subscriber>> create_impl(Participant& participant,
+                                                         const std::string& topic,
+                                                         const TopicQos& qos, size_t queue_capacity,
+                                                         const ContentFilter* filter) {
+    std::unique_ptr<Subscriber> sub(new Subscriber(qos, queue_capacity));
+    Subscriber* self = sub.get();
+    detail::ReaderSink sink;
+    sink.accept = [self](void* sample) { self->accept(std::move(*static_cast<Sample*>(sample))); };
+    auto core = detail::ReaderCore::create(
+        participant, topic, new detail::CheckedType<PubSubType>(), qos, std::move(sink), filter);
+    if (!core) return Result<std::unique_ptr<Subscriber>>::failure(core.error());
+    sub->core_ = std::move(core.value());
+    return Result<std::unique_ptr<Subscriber>>(std::move(sub));
+  }
 
   // DDS listener thread only.
   void accept(Sample&& sample) {

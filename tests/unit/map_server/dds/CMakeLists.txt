@@ -15,3 +15,19 @@ rgbd_add_test(map_query_parity_test
   LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
   LABELS map)
 target_compile_definitions(map_query_parity_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Replies reach only the client that asked (the content filter on
+# map/reply), with the unfiltered path as the control; the in-flight cap.
+rgbd_add_test(planner_replies_test
+  SOURCES planner_replies_test.cpp
+  LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
+  LABELS map)
+target_compile_definitions(planner_replies_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The reply writer sends each reply only to the client that asked (DATA
+# submessages counted on its transport; intraprocess delivery off).
+rgbd_add_test(planner_writer_filter_test
+  SOURCES planner_writer_filter_test.cpp
+  LIBS rgbd_map_node rgbd_planner_client rgbd_map_core rgbd_sim rgbd_sources rgbd_codecs
+  LABELS map)
+target_compile_definitions(planner_writer_filter_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

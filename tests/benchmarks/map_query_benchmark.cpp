@@ -2,7 +2,9 @@
 // process, with 1 and with 8 planner clients querying at once. It first
 // builds the map the way a user does: sensor_agent replays fr1_xyz to
 // slam_server --dds, which feeds map_server; then the planners ask.
+// CPU per reply: of this process (every client) and of map_server.
 //   build/benchmarks/map_query_benchmark [--queries N] [--points P] [--clients "1 8"]
+//                                        [--reply-filter on|off]
 
 #include <unistd.h>
 
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
   uint32_t domain = 232;
   std::string dataset = std::string(RGBD_SOURCE_DIR) + "/../shared/data/rgbd_dataset_freiburg1_xyz";
   std::string map_file;
+  std::string reply_filter = "on";
   CLI::App app{"map_query_benchmark: point-query round trips to map_server over DDS"};
   app.add_option("--queries", queries, "queries per client")->capture_default_str();
   app.add_option("--points", points, "points per query")->capture_default_str();
@@ -56,6 +59,10 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain id")->capture_default_str();
   app.add_option("--dataset", dataset, "TUM folder the map is built from")->capture_default_str();
   app.add_option("--map", map_file, "serve this .bt/.ot map instead of building one");
+  app.add_option("--reply-filter", reply_filter,
+                 "on: each client gets only its replies; off: every client's (the old path)")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   const fs::path dir = fs::temp_directory_path() / ("map_query_bench_" + std::to_string(getpid()));
@@ -86,6 +93,7 @@ int main(int argc, char** argv) {
   options.dds_xml = kXml;
   options.domain = domain;
   options.timeout = 2s;
+  options.filter_replies = reply_filter == "on";
   auto probe = rgbd::planner::PlannerClient::connect(options);
   if (!probe || !(*probe)->wait_for_server(30s)) {
     std::fprintf(stderr, "map_query_benchmark: no map server\n");
@@ -107,10 +115,13 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(stats->tree_nodes), stats->memory_bytes / 1e6,
       static_cast<unsigned long long>(stats->version.map_version),
       static_cast<unsigned long long>(stats->version.graph_version), stats->resolution_m);
-  std::printf("%d queries per client, %d point(s) per query, in the map's box around the scene\n",
-              queries, points);
-  std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s\n", "clients", "p50 ms", "p90 ms", "p99 ms",
-              "max ms", "mean ms", "queries/s", "errors", "wrong");
+  std::printf(
+      "%d queries per client, %d point(s) per query, in the map's box around the scene, "
+      "reply filter %s\n",
+      queries, points, reply_filter.c_str());
+  std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s %12s %12s %10s\n", "clients", "p50 ms",
+              "p90 ms", "p99 ms", "max ms", "mean ms", "queries/s", "errors", "wrong",
+              "client us/q", "server us/q", "taken/q");
 
   for (int count : client_counts) {
     std::vector<std::unique_ptr<rgbd::planner::PlannerClient>> clients;
@@ -125,6 +136,10 @@ int main(int argc, char** argv) {
     }
     std::vector<ClientRun> runs(static_cast<size_t>(count));
     std::vector<std::thread> threads;
+    uint64_t taken_before = 0;
+    for (const auto& client : clients) taken_before += client->counters().replies_taken;
+    const double client_cpu0 = rgbd::bench::cpu_seconds(::getpid());
+    const double server_cpu0 = rgbd::bench::cpu_seconds(mapper.pid());
     const auto start = Clock::now();
     for (int c = 0; c < count; ++c) {
       threads.emplace_back([&, c] {
@@ -150,6 +165,11 @@ int main(int argc, char** argv) {
     }
     for (auto& t : threads) t.join();
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    const double client_cpu = rgbd::bench::cpu_seconds(::getpid()) - client_cpu0;
+    const double server_cpu = rgbd::bench::cpu_seconds(mapper.pid()) - server_cpu0;
+    uint64_t taken = 0;
+    for (const auto& client : clients) taken += client->counters().replies_taken;
+    taken -= taken_before;
     std::vector<double> all;
     uint64_t errors = 0, wrong = 0;
     double sum = 0.0;
@@ -159,11 +179,12 @@ int main(int argc, char** argv) {
       wrong += r.wrong;
     }
     for (double v : all) sum += v;
-    std::printf("%8d %9.3f %9.3f %9.3f %9.3f %9.3f %10.0f %7llu %7llu\n", count,
-                percentile(all, 0.50), percentile(all, 0.90), percentile(all, 0.99),
-                percentile(all, 1.0), sum / static_cast<double>(all.size()),
-                static_cast<double>(all.size()) / seconds, static_cast<unsigned long long>(errors),
-                static_cast<unsigned long long>(wrong));
+    const double n = static_cast<double>(all.size());
+    std::printf("%8d %9.3f %9.3f %9.3f %9.3f %9.3f %10.0f %7llu %7llu %12.1f %12.1f %10.2f\n",
+                count, percentile(all, 0.50), percentile(all, 0.90), percentile(all, 0.99),
+                percentile(all, 1.0), sum / n, n / seconds, static_cast<unsigned long long>(errors),
+                static_cast<unsigned long long>(wrong), 1e6 * client_cpu / n, 1e6 * server_cpu / n,
+                static_cast<double>(taken) / n);
   }
   mapper.signal(SIGTERM);
   mapper.wait(120s);

@@ -247,6 +247,7 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
     dds::ContentFilter own;
     own.expression = "client_id = %0";
     own.parameters = {"'" + c.options.client_id + "'"};
+    own.first_string_field = true;  // client_id leads MapReply
     return Impl::ReplySub::create_filtered(*c.participant, dds::kTopicMapReply,
                                            dds::TopicQos::service(), own);
   }();

@@ -5,6 +5,7 @@ find_package(fastrtps 2.9 REQUIRED)
 
 add_library(rgbd_dds
   endpoint_core.cpp
+  first_string_filter.cpp
   participant.cpp
   shm_cleanup.cpp
 )

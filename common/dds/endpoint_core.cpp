@@ -14,6 +14,7 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 
+#include "common/dds/first_string_filter.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/participant_impl.hpp"
 #include "common/logging.hpp"
@@ -311,8 +312,12 @@ Result<std::unique_ptr<ReaderCore>> ReaderCore::create(Participant& participant,
     if (filter != nullptr) {
       const std::string name =
           topic_name + "/filtered/" + std::to_string(filtered_topics.fetch_add(1));
-      impl->filtered_ = participant.impl()->participant()->create_contentfilteredtopic(
-          name, *topic, filter->expression, filter->parameters);
+      impl->filtered_ =
+          filter->first_string_field
+              ? participant.impl()->participant()->create_contentfilteredtopic(
+                    name, *topic, filter->expression, filter->parameters, kFirstStringFilterClass)
+              : participant.impl()->participant()->create_contentfilteredtopic(
+                    name, *topic, filter->expression, filter->parameters);
       if (impl->filtered_ == nullptr) {
         return R::failure("cannot create the content filter '" + filter->expression + "' on " +
                           topic_name + " (bad expression, field or parameter)");

@@ -13,6 +13,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 
+#include "common/dds/first_string_filter.hpp"
 #include "common/dds/participant_impl.hpp"
 #include "common/dds/shm_cleanup.hpp"
 #include "common/logging.hpp"
@@ -282,6 +283,11 @@ Result<std::unique_ptr<Participant>> Participant::create(const std::string& xml_
   if (participant == nullptr) {
     return R::failure("cannot create DDS participant of profile '" + profile + "' from " +
                       xml_file + " on domain " + std::to_string(domain_id));
+  }
+  if (!detail::register_first_string_filter(participant)) {
+    participant->delete_contained_entities();
+    factory->delete_participant(participant);
+    return R::failure("cannot register the first-string content filter");
   }
   fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

@@ -74,9 +74,18 @@ struct TopicQos {
 // sharing, no multicast reader) evaluates it once per sample and sends the
 // reader only what passes; otherwise the reader evaluates it on arrival.
 // Either way the reader never takes what fails it.
+//
+// With `first_string_field`, the expression must be "<field> = %0" where
+// <field> is the type's first member, a string: rgbd's own filter class
+// compares that string as it lies in the serialized sample (every rgbd
+// participant registers it, so writers evaluate it too). Fast DDS 2.9's SQL
+// filter builds a dynamic copy of the whole sample for each reader it
+// evaluates: ~300 us per map reply on the map server's request thread,
+// more than answering the query (map_query_benchmark).
 struct ContentFilter {
   std::string expression;
   std::vector<std::string> parameters;
+  bool first_string_field = false;
 };
 
 // rgbd/frames: the agent's writer and the SLAM server's reader share this

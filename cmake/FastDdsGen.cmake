@@ -10,9 +10,6 @@
 # - the output directory must exist before fastddsgen runs (exit 255).
 # - each command lists its exact OUTPUT, so make/ninja know what to rebuild;
 #   every IDL of the call is a dependency because IDLs #include each other.
-# - `-typeobject`: Fast DDS 2.9's SQL content filter reads fields through the
-#   type's TypeObject; without one, create_contentfilteredtopic fails with
-#   "No TypeObject found for type ..." (the map/reply filter needs it).
 find_program(RGBD_FASTDDSGEN fastddsgen REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
@@ -39,12 +36,11 @@ function(rgbd_fastddsgen)
     get_filename_component(stem ${abs} NAME_WE)
     get_filename_component(idl_dir ${abs} DIRECTORY)
     set(outs ${out_dir}/${stem}.h ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.h
-             ${out_dir}/${stem}PubSubTypes.cxx ${out_dir}/${stem}TypeObject.h
-             ${out_dir}/${stem}TypeObject.cxx)
+             ${out_dir}/${stem}PubSubTypes.cxx)
     add_custom_command(
       OUTPUT ${outs}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${out_dir}
-      COMMAND ${RGBD_FASTDDSGEN} -replace -typeobject -I ${idl_dir} -d ${out_dir} ${abs}
+      COMMAND ${RGBD_FASTDDSGEN} -replace -I ${idl_dir} -d ${out_dir} ${abs}
       DEPENDS ${all_idls}
       WORKING_DIRECTORY ${idl_dir}
       COMMENT "fastddsgen ${stem}.idl"

@@ -230,7 +230,7 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
   c.options = options;
   if (c.options.client_id.empty()) c.options.client_id = default_client_id();
   if (c.options.filter_replies && c.options.client_id.find('\'') != std::string::npos)
-    return R::failure("client_id must not contain ' (it is the reply filter's SQL literal): " +
+    return R::failure("client_id must not contain ' (it is the reply filter's string literal): " +
                       c.options.client_id);
   c.timeout_ms = options.timeout.count();
   auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
@@ -243,11 +243,11 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
   auto replies = [&] {
     if (!c.options.filter_replies)
       return Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service());
-    // The id becomes an SQL string literal, which has no escape for '.
+    // client_id is MapReply's first member; the id becomes a string
+    // literal, which has no escape for '.
     dds::ContentFilter own;
     own.expression = "client_id = %0";
     own.parameters = {"'" + c.options.client_id + "'"};
-    own.first_string_field = true;  // client_id leads MapReply
     return Impl::ReplySub::create_filtered(*c.participant, dds::kTopicMapReply,
                                            dds::TopicQos::service(), own);
   }();

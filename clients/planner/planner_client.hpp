@@ -24,7 +24,7 @@ struct ClientOptions {
   std::string dds_xml;  // deploy/dds/*.xml
   std::string dds_profile = "rgbd_one_host";
   uint32_t domain = 0;
-  std::string client_id;  // "" = host name + pid; no single quote (it is an SQL literal)
+  std::string client_id;  // "" = host name + pid; no single quote (the reply filter quotes it)
   std::chrono::milliseconds timeout{2000};
   // Requests of this client awaiting their reply at once, over all threads
   // (> 0). One more waits for a slot, within its own timeout, and fails with

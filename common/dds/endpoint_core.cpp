@@ -312,15 +312,11 @@ Result<std::unique_ptr<ReaderCore>> ReaderCore::create(Participant& participant,
     if (filter != nullptr) {
       const std::string name =
           topic_name + "/filtered/" + std::to_string(filtered_topics.fetch_add(1));
-      impl->filtered_ =
-          filter->first_string_field
-              ? participant.impl()->participant()->create_contentfilteredtopic(
-                    name, *topic, filter->expression, filter->parameters, kFirstStringFilterClass)
-              : participant.impl()->participant()->create_contentfilteredtopic(
-                    name, *topic, filter->expression, filter->parameters);
+      impl->filtered_ = participant.impl()->participant()->create_contentfilteredtopic(
+          name, *topic, filter->expression, filter->parameters, kFirstStringFilterClass);
       if (impl->filtered_ == nullptr) {
         return R::failure("cannot create the content filter '" + filter->expression + "' on " +
-                          topic_name + " (bad expression, field or parameter)");
+                          topic_name + " (needs one parameter, a quoted string)");
       }
       description = impl->filtered_;
     }

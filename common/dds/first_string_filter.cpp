@@ -44,7 +44,7 @@ class FirstStringEquals final : public fdds::IContentFilter {
   std::string value_;
 };
 
-// The parameter as an SQL string literal ('...'), as for the SQL filter.
+// The parameter as a string literal ('...'), as DDS SQL writes one.
 bool unquote(const char* parameter, std::string* value) {
   const size_t n = parameter == nullptr ? 0 : std::strlen(parameter);
   if (n < 2 || parameter[0] != '\'' || parameter[n - 1] != '\'') return false;

@@ -67,25 +67,20 @@ struct TopicQos {
   }
 };
 
-// A reader's content filter: DDS SQL over the sample's fields, e.g.
-// "client_id = %0" with the parameter "'planner-3'" (string parameters are
-// SQL literals, quoted). A writer that learns the filter in discovery (Fast
-// DDS 2.9: the default SQL filter, a writer in another process, no data
-// sharing, no multicast reader) evaluates it once per sample and sends the
-// reader only what passes; otherwise the reader evaluates it on arrival.
-// Either way the reader never takes what fails it.
-//
-// With `first_string_field`, the expression must be "<field> = %0" where
-// <field> is the type's first member, a string: rgbd's own filter class
-// compares that string as it lies in the serialized sample (every rgbd
-// participant registers it, so writers evaluate it too). Fast DDS 2.9's SQL
-// filter builds a dynamic copy of the whole sample for each reader it
-// evaluates: ~300 us per map reply on the map server's request thread,
-// more than answering the query (map_query_benchmark).
+// A reader's content filter: "<field> = %0", <field> the sample type's
+// first member, a string, and the parameter its value as a string literal
+// ("'planner-3'"). rgbd's own filter class compares that string as it lies
+// in the serialized sample; every rgbd participant registers it, so a
+// writer in another process (no data sharing, no multicast reader: Fast
+// DDS 2.9's conditions) evaluates it once per sample and sends the reader
+// only what passes; in one process the reader evaluates it. Either way the
+// reader never takes what fails it. Fast DDS's SQL filter is not used: it
+// needs the types' TypeObjects (fastddsgen -typeobject) and built a dynamic
+// copy of the whole sample per reader, ~300 us per map reply on the map
+// server's request thread (map_query_benchmark).
 struct ContentFilter {
   std::string expression;
   std::vector<std::string> parameters;
-  bool first_string_field = false;
 };
 
 // rgbd/frames: the agent's writer and the SLAM server's reader share this

@@ -92,6 +92,9 @@ class PlannerReplies : public ::testing::Test {
   std::vector<Deltas> ask_concurrently(
       const std::vector<std::unique_ptr<planner::PlannerClient>>& clients, int queries,
       uint64_t expected_taken_each) {
+    // Answers to readiness probes that wait_for_server() gave up on may still
+    // be on their way; they are not the queries'.
+    std::this_thread::sleep_for(300ms);
     std::vector<planner::ClientCounters> before;
     for (const auto& c : clients) before.push_back(c->counters());
     std::vector<std::thread> threads;
@@ -158,10 +161,11 @@ TEST_F(PlannerReplies, WithoutTheFilterEveryClientTakesEveryonesReplies) {
     ASSERT_NE(clients.back(), nullptr);
   }
   const auto deltas = ask_concurrently(clients, kQueries, 3 * kQueries);
+  // At least everyone's: a late probe answer of another client may come too.
   for (size_t i = 0; i < clients.size(); ++i) {
     SCOPED_TRACE(clients[i]->client_id());
-    EXPECT_EQ(deltas[i].taken, static_cast<uint64_t>(3 * kQueries));
-    EXPECT_EQ(deltas[i].foreign, static_cast<uint64_t>(2 * kQueries));
+    EXPECT_GE(deltas[i].taken, static_cast<uint64_t>(3 * kQueries));
+    EXPECT_GE(deltas[i].foreign, static_cast<uint64_t>(2 * kQueries));
   }
 }
 
@@ -175,8 +179,8 @@ TEST_F(PlannerReplies, AFilteredClientAmongUnfilteredOnesTakesOnlyItsOwn) {
   const auto deltas = ask_concurrently(clients, kQueries, kQueries);
   EXPECT_EQ(deltas[0].taken, static_cast<uint64_t>(kQueries));
   EXPECT_EQ(deltas[0].foreign, 0u);
-  EXPECT_EQ(deltas[1].taken, static_cast<uint64_t>(2 * kQueries));
-  EXPECT_EQ(deltas[1].foreign, static_cast<uint64_t>(kQueries));
+  EXPECT_GE(deltas[1].taken, static_cast<uint64_t>(2 * kQueries));
+  EXPECT_GE(deltas[1].foreign, static_cast<uint64_t>(kQueries));
 }
 
 TEST_F(PlannerReplies, RequestsInFlightStayWithinTheCap) {

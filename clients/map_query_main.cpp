@@ -32,6 +32,17 @@ bool check(const rgbd::Result<T>& r) {
   return false;
 }
 
+// MINX MINY MAXX MAXY CELL_SIZE and the z range: the region of a column query
+// (elevation, step height).
+void set_region(const std::vector<double>& args, double zmin, double zmax,
+                rgbd::ElevationQuery& q) {
+  q.min_xy = {args[0], args[1]};
+  q.max_xy = {args[2], args[3]};
+  q.z_min = zmin;
+  q.z_max = zmax;
+  q.cell_size_m = args[4];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -168,11 +179,7 @@ int main(int argc, char** argv) {
     if (r->centres_truncated) std::printf("(centres truncated at the cap)\n");
   } else if (elevation->parsed()) {
     rgbd::ElevationQuery q;
-    q.min_xy = {elevation_args[0], elevation_args[1]};
-    q.max_xy = {elevation_args[2], elevation_args[3]};
-    q.z_min = zmin;
-    q.z_max = zmax;
-    q.cell_size_m = elevation_args[4];
+    set_region(elevation_args, zmin, zmax, q);
     auto r = c.elevation_grid(q);
     if (!check(r)) return 1;
     print_versions(*r);
@@ -207,11 +214,7 @@ int main(int argc, char** argv) {
     }
   } else if (step->parsed()) {
     rgbd::StepHeightQuery q;
-    q.min_xy = {step_args[0], step_args[1]};
-    q.max_xy = {step_args[2], step_args[3]};
-    q.z_min = zmin;
-    q.z_max = zmax;
-    q.cell_size_m = step_args[4];
+    set_region(step_args, zmin, zmax, q);
     auto r = c.step_height(q);
     if (!check(r)) return 1;
     print_versions(*r);

@@ -153,13 +153,9 @@ struct ElevationAnswer {
 // limits) reduced to where a foot would have to climb most: the largest
 // difference of top_z between two 4-neighbouring cells that are both
 // kOccupied. Unknown and free cells have no height and are skipped.
-struct StepHeightQuery {
-  Eigen::Vector2d min_xy = Eigen::Vector2d::Zero();
-  Eigen::Vector2d max_xy = Eigen::Vector2d::Zero();
-  double cell_size_m = 0.05;
-  double z_min = -1.0;
-  double z_max = 3.0;
-};
+// The region is an elevation query's; a type of its own so that the two
+// queries stay apart in overloads (the wire conversions).
+struct StepHeightQuery : ElevationQuery {};
 struct StepHeightAnswer {
   MapVersion version;
   double resolution_m = 0.0;

@@ -97,20 +97,21 @@ rgbd_msg::MapRequest to_msg(const BoxQuery& query) {
   return m;
 }
 
-rgbd_msg::MapRequest to_msg(const ElevationQuery& query) {
-  rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_ELEVATION);
+// The column grid's region (elevation, step height): the box and the cell size.
+rgbd_msg::MapRequest column_request(rgbd_msg::MapQueryType type, const ElevationQuery& query) {
+  rgbd_msg::MapRequest m = request_of(type);
   m.box_min(to_msg(Eigen::Vector3d(query.min_xy.x(), query.min_xy.y(), query.z_min)));
   m.box_max(to_msg(Eigen::Vector3d(query.max_xy.x(), query.max_xy.y(), query.z_max)));
   m.cell_size(query.cell_size_m);
   return m;
 }
 
+rgbd_msg::MapRequest to_msg(const ElevationQuery& query) {
+  return column_request(rgbd_msg::MAP_QUERY_ELEVATION, query);
+}
+
 rgbd_msg::MapRequest to_msg(const StepHeightQuery& query) {
-  rgbd_msg::MapRequest m = request_of(rgbd_msg::MAP_QUERY_STEP_HEIGHT);
-  m.box_min(to_msg(Eigen::Vector3d(query.min_xy.x(), query.min_xy.y(), query.z_min)));
-  m.box_max(to_msg(Eigen::Vector3d(query.max_xy.x(), query.max_xy.y(), query.z_max)));
-  m.cell_size(query.cell_size_m);
-  return m;
+  return column_request(rgbd_msg::MAP_QUERY_STEP_HEIGHT, query);
 }
 
 rgbd_msg::MapRequest map_bytes_request(MapFormat format) {
@@ -158,11 +159,7 @@ void from_msg(const rgbd_msg::MapRequest& msg, ElevationQuery* query) {
 }
 
 void from_msg(const rgbd_msg::MapRequest& msg, StepHeightQuery* query) {
-  query->min_xy = {msg.box_min().x(), msg.box_min().y()};
-  query->max_xy = {msg.box_max().x(), msg.box_max().y()};
-  query->z_min = msg.box_min().z();
-  query->z_max = msg.box_max().z();
-  query->cell_size_m = msg.cell_size();
+  from_msg(msg, static_cast<ElevationQuery*>(query));
 }
 
 // --- replies -------------------------------------------------------------------

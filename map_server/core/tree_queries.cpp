@@ -362,13 +362,7 @@ Result<ElevationAnswer> elevation_grid(const octomap::OcTree& tree, const MapCon
 
 Result<StepHeightAnswer> step_height(const octomap::OcTree& tree, const MapConfig::Limits& limits,
                                      const StepHeightQuery& query) {
-  ElevationQuery region;
-  region.min_xy = query.min_xy;
-  region.max_xy = query.max_xy;
-  region.cell_size_m = query.cell_size_m;
-  region.z_min = query.z_min;
-  region.z_max = query.z_max;
-  auto grid = column_grid(tree, limits, region, "step-height query");
+  auto grid = column_grid(tree, limits, query, "step-height query");
   if (!grid) return Result<StepHeightAnswer>::failure(grid.error());
   StepHeightAnswer answer;
   const auto top = [&](int col, int row) -> const ElevationCell* {

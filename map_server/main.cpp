@@ -155,15 +155,18 @@ int main(int argc, char** argv) {
                s.tree_memory_bytes / 1e6, s.cloud_memory_bytes / 1e6, s.mean_integration_ms,
                s.max_integration_ms, static_cast<unsigned long long>(s.reintegrations_completed),
                s.last_reintegration_ms, static_cast<unsigned long long>(s.keyframes_reintegrated));
-  std::fprintf(stderr,
-               "DDS: %llu keyframes received, %llu graphs received; %llu requests, %llu replies, "
-               "%llu refused; rejected:%s\n",
-               static_cast<unsigned long long>(c.keyframes_received),
-               static_cast<unsigned long long>(c.graphs_received),
-               static_cast<unsigned long long>(c.requests),
-               static_cast<unsigned long long>(c.replies),
-               static_cast<unsigned long long>(c.requests_refused),
-               reasons.empty() ? " none" : reasons.c_str());
+  std::fprintf(
+      stderr,
+      "DDS: %llu keyframes received, %llu graphs received; %llu requests (%llu quick, %llu "
+      "on the request thread), %llu replies, %llu refused; rejected:%s\n",
+      static_cast<unsigned long long>(c.keyframes_received),
+      static_cast<unsigned long long>(c.graphs_received),
+      static_cast<unsigned long long>(c.requests),
+      static_cast<unsigned long long>(c.requests_quick),
+      static_cast<unsigned long long>(c.requests_queued),
+      static_cast<unsigned long long>(c.replies),
+      static_cast<unsigned long long>(c.requests_refused),
+      reasons.empty() ? " none" : reasons.c_str());
   if (config->updates.period_s > 0.0) {
     const uint64_t deltas = c.updates_published - c.update_snapshots;
     std::fprintf(stderr,

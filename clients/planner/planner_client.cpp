@@ -12,10 +12,10 @@
 #include <thread>
 #include <utility>
 
+#include "common/dds/direct_subscriber.hpp"
 #include "common/dds/map_query_messages.hpp"
 #include "common/dds/participant.hpp"
 #include "common/dds/publisher.hpp"
-#include "common/dds/subscriber.hpp"
 #include "common/dds/topics.hpp"
 #include "rgbd_msg/rgbd_mapPubSubTypes.h"
 
@@ -35,14 +35,12 @@ std::string default_client_id() {
 
 struct PlannerClient::Impl {
   using RequestPub = dds::Publisher<rgbd_msg::MapRequestPubSubType>;
-  using ReplySub = dds::Subscriber<rgbd_msg::MapReplyPubSubType>;
+  using ReplySub = dds::DirectSubscriber<rgbd_msg::MapReplyPubSubType>;
 
   ClientOptions options;
   std::unique_ptr<dds::Participant> participant;
   std::unique_ptr<RequestPub> requests;
   std::unique_ptr<ReplySub> replies;
-  std::thread dispatcher;
-  std::atomic<bool> stop{false};
   std::atomic<uint64_t> next_id{1};
   std::atomic<int64_t> timeout_ms{2000};
 
@@ -52,26 +50,23 @@ struct PlannerClient::Impl {
   std::set<uint64_t> late_probes;  // probes given up on (guarded by mutex): not stray
   ClientCounters counters;         // guarded by mutex
 
-  // Our replies (every client's without filter_replies) arrive here; each
-  // goes to its waiting caller.
-  void dispatch() {
-    while (!stop) {
-      auto reply = replies->take(50ms);
-      if (!reply) continue;
-      std::lock_guard<std::mutex> lock(mutex);
-      ++counters.replies_taken;
-      if (reply->client_id() != options.client_id) {
-        ++counters.foreign_replies;
-        continue;
-      }
-      auto it = pending.find(reply->request_id());
-      if (it == pending.end()) {
-        if (late_probes.erase(reply->request_id()) == 0) ++counters.stray_replies;
-        continue;
-      }
-      it->second.set_value(std::move(*reply));
-      pending.erase(it);
+  // Our replies (every client's without filter_replies), in the DDS
+  // listener thread: each goes to its waiting caller, whose thread is the
+  // only one woken.
+  void dispatch(rgbd_msg::MapReply&& reply) {
+    std::lock_guard<std::mutex> lock(mutex);
+    ++counters.replies_taken;
+    if (reply.client_id() != options.client_id) {
+      ++counters.foreign_replies;
+      return;
     }
+    auto it = pending.find(reply.request_id());
+    if (it == pending.end()) {
+      if (late_probes.erase(reply.request_id()) == 0) ++counters.stray_replies;
+      return;
+    }
+    it->second.set_value(std::move(reply));
+    pending.erase(it);
   }
 
   // Claims one of the max_in_flight slots, waiting for one until
@@ -164,13 +159,16 @@ struct PlannerClient::Impl {
     return reply;
   }
 
-  // Whether the server answers a STATS request within `timeout`. Not a
+  // Whether the server answers a one-point query (the cheapest it answers,
+  // in its DDS thread) within `timeout`. Not a
   // query of the caller's: only `probes` counts it, and a late answer is
   // dropped quietly.
   bool probe(std::chrono::milliseconds timeout) {
     if (!acquire_slot(std::chrono::steady_clock::now() + timeout, false)) return false;
     const Slot slot(this);
-    rgbd_msg::MapRequest request = dds::summary_request();
+    PointsQuery origin;
+    origin.points = {Eigen::Vector3d::Zero()};
+    rgbd_msg::MapRequest request = dds::to_msg(origin);
     const uint64_t id = next_id++;
     request.client_id(options.client_id);
     request.request_id(id);
@@ -217,8 +215,7 @@ struct PlannerClient::Impl {
 PlannerClient::PlannerClient() : impl_(std::make_unique<Impl>()) {}
 
 PlannerClient::~PlannerClient() {
-  impl_->stop = true;
-  if (impl_->dispatcher.joinable()) impl_->dispatcher.join();
+  impl_->replies.reset();  // no reply is dispatched into what goes next
 }
 
 Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOptions& options) {
@@ -240,20 +237,21 @@ Result<std::unique_ptr<PlannerClient>> PlannerClient::connect(const ClientOption
       Impl::RequestPub::create(*c.participant, dds::kTopicMapRequest, dds::TopicQos::service());
   if (!requests) return R::failure(requests.error());
   c.requests = std::move(requests.value());
+  const auto dispatch = [&c](rgbd_msg::MapReply&& reply) { c.dispatch(std::move(reply)); };
   auto replies = [&] {
     if (!c.options.filter_replies)
-      return Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service());
+      return Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service(),
+                                    dispatch);
     // client_id is MapReply's first member; the id becomes a string
     // literal, which has no escape for '.
     dds::ContentFilter own;
     own.expression = "client_id = %0";
     own.parameters = {"'" + c.options.client_id + "'"};
-    return Impl::ReplySub::create_filtered(*c.participant, dds::kTopicMapReply,
-                                           dds::TopicQos::service(), own);
+    return Impl::ReplySub::create(*c.participant, dds::kTopicMapReply, dds::TopicQos::service(),
+                                  dispatch, &own);
   }();
   if (!replies) return R::failure(replies.error());
   c.replies = std::move(replies.value());
-  c.dispatcher = std::thread([&c] { c.dispatch(); });
   return R(std::move(client));
 }
 

@@ -39,7 +39,8 @@ struct ClientOptions {
 
 struct ClientCounters {
   uint64_t requests = 0;
-  uint64_t probes = 0;  // readiness probes of wait_for_server() (STATS requests, not in requests)
+  uint64_t probes =
+      0;  // readiness probes of wait_for_server() (one-point queries, not in requests)
   uint64_t replies = 0;
   uint64_t timeouts = 0;
   uint64_t errors = 0;         // replies with ok == false, or that do not decode
@@ -62,8 +63,8 @@ class PlannerClient : public MapQuery {
   PlannerClient(const PlannerClient&) = delete;
   PlannerClient& operator=(const PlannerClient&) = delete;
 
-  // Waits until a map server matched both topics and answers (a STATS
-  // request, repeated every 250 ms, that no counter sees); false on timeout.
+  // Waits until a map server matched both topics and answers (a one-point
+  // query, repeated every 250 ms, that only `probes` counts); false on timeout.
   bool wait_for_server(std::chrono::milliseconds timeout);
 
   // MapQuery over DDS (the server's limits apply).

@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
 #include <mutex>
 #include <optional>
 #include <thread>
 #include <utility>
 #include <vector>
 
+#include "common/dds/direct_subscriber.hpp"
 #include "common/dds/frame_messages.hpp"
 #include "common/dds/map_messages.hpp"
 #include "common/dds/participant.hpp"
@@ -36,7 +39,7 @@ using Clock = std::chrono::steady_clock;
 struct MapNode::Impl {
   using KeyframeSub = dds::Subscriber<rgbd_msg::KeyframePubSubType>;
   using GraphSub = dds::Subscriber<rgbd_msg::OptimizedGraphPubSubType>;
-  using RequestSub = dds::Subscriber<rgbd_msg::MapRequestPubSubType>;
+  using RequestSub = dds::DirectSubscriber<rgbd_msg::MapRequestPubSubType>;
   using ReplyPub = dds::Publisher<rgbd_msg::MapReplyPubSubType>;
   using StatusPub = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
   using UpdatePub = dds::Publisher<rgbd_msg::MapUpdatePubSubType>;
@@ -55,6 +58,13 @@ struct MapNode::Impl {
   // When and what map/updates publishes (map core); the run() thread alone
   // touches it.
   std::optional<UpdatePolicy> update_policy;
+
+  // Requests too costly for the DDS thread (is_quick_request), for the
+  // request thread (at most options.max_queued_requests).
+  std::mutex slow_mutex;
+  std::condition_variable slow_ready;
+  std::deque<rgbd_msg::MapRequest> slow_requests;  // guarded by slow_mutex
+  bool slow_closed = false;                        // guarded by slow_mutex
 
   mutable std::mutex mutex;  // guards counters, refused, service
   MapNodeCounters counters;
@@ -109,26 +119,63 @@ struct MapNode::Impl {
     return got;
   }
 
-  void serve_requests(const std::atomic<bool>& stop) {
-    const SaveRules rules{options.map_dir};
-    while (!stop) {
-      auto request = requests->take(50ms);
-      if (!request) continue;
-      ServiceCounters local;
-      rgbd_msg::MapReply reply = answer_request(*map, *request, rules, &local);
-      if (!reply.ok()) {
-        log->info("request {} from {} refused ({}): {}", request->request_id(),
-                  request->client_id(), query_name(request->type()), reply.error());
-      }
-      const Status sent = replies->publish(reply);
-      std::lock_guard<std::mutex> lock(mutex);
-      ++counters.requests;
-      if (sent) ++counters.replies;
-      if (!reply.ok()) ++counters.requests_refused;
-      service.requests += local.requests;
-      service.answered += local.answered;
-      for (const auto& [k, v] : local.refused) service.refused[k] += v;
+  // One request answered and the reply sent; the DDS thread (quick
+  // requests) or the request thread.
+  void answer_and_reply(const rgbd_msg::MapRequest& request, bool quick) {
+    ServiceCounters local;
+    rgbd_msg::MapReply reply = answer_request(*map, request, SaveRules{options.map_dir}, &local);
+    reply_and_count(request, reply, local, quick);
+  }
+
+  void reply_and_count(const rgbd_msg::MapRequest& request, const rgbd_msg::MapReply& reply,
+                       const ServiceCounters& local, bool quick) {
+    if (!reply.ok()) {
+      log->info("request {} from {} refused ({}): {}", request.request_id(), request.client_id(),
+                query_name(request.type()), reply.error());
     }
+    const Status sent = replies->publish(reply);
+    std::lock_guard<std::mutex> lock(mutex);
+    ++counters.requests;
+    ++(quick ? counters.requests_quick : counters.requests_queued);
+    if (sent) ++counters.replies;
+    if (!reply.ok()) ++counters.requests_refused;
+    service.requests += local.requests;
+    service.answered += local.answered;
+    for (const auto& [k, v] : local.refused) service.refused[k] += v;
+  }
+
+  // DDS listener thread: must not block (see DirectSubscriber).
+  void on_request(rgbd_msg::MapRequest&& request) {
+    if (is_quick_request(request)) return answer_and_reply(request, true);
+    {
+      std::lock_guard<std::mutex> lock(slow_mutex);
+      if (!slow_closed && slow_requests.size() < options.max_queued_requests) {
+        slow_requests.push_back(std::move(request));
+        slow_ready.notify_one();
+        return;
+      }
+    }
+    // Full (or stopping): refused at once, so the client hears why.
+    ServiceCounters local;
+    const rgbd_msg::MapReply busy =
+        refuse_request(*map, request,
+                       "map server busy: " + std::to_string(options.max_queued_requests) +
+                           " costly requests already wait; ask again later",
+                       "busy", &local);
+    reply_and_count(request, busy, local, true);
+  }
+
+  void serve_slow_requests(const std::atomic<bool>& stop) {
+    while (!stop) {
+      std::unique_lock<std::mutex> lock(slow_mutex);
+      if (!slow_ready.wait_for(lock, 50ms, [&] { return !slow_requests.empty(); })) continue;
+      rgbd_msg::MapRequest request = std::move(slow_requests.front());
+      slow_requests.pop_front();
+      lock.unlock();
+      answer_and_reply(request, false);
+    }
+    std::lock_guard<std::mutex> lock(slow_mutex);
+    slow_closed = true;
   }
 
   ProcessStatusRecord status_record() const {
@@ -208,11 +255,14 @@ struct MapNode::Impl {
 };
 
 MapNode::MapNode() : impl_(std::make_unique<Impl>()) {}
-MapNode::~MapNode() = default;
+MapNode::~MapNode() {
+  impl_->requests.reset();  // no request is answered while the rest goes
+}
 
 Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, OccupancyMap& map) {
   using R = Result<std::unique_ptr<MapNode>>;
   if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
+  if (options.max_queued_requests < 1) return R::failure("max_queued_requests must be >= 1");
   if (!(options.status_period_s > 0.0)) return R::failure("status_period_s must be > 0");
   if (!(options.final_update_wait_s >= 0.0)) return R::failure("final_update_wait_s must be >= 0");
   std::unique_ptr<MapNode> node(new MapNode());
@@ -230,12 +280,15 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
   auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
   if (!graphs) return R::failure("graph: " + graphs.error());
   n.graphs = std::move(graphs.value());
-  auto requests = Impl::RequestSub::create(p, dds::kTopicMapRequest, dds::TopicQos::service());
-  if (!requests) return R::failure("requests: " + requests.error());
-  n.requests = std::move(requests.value());
+  // Replies first: a request may be answered as soon as its reader exists.
   auto replies = Impl::ReplyPub::create(p, dds::kTopicMapReply, dds::TopicQos::service());
   if (!replies) return R::failure("replies: " + replies.error());
   n.replies = std::move(replies.value());
+  auto requests =
+      Impl::RequestSub::create(p, dds::kTopicMapRequest, dds::TopicQos::service(),
+                               [&n](rgbd_msg::MapRequest&& r) { n.on_request(std::move(r)); });
+  if (!requests) return R::failure("requests: " + requests.error());
+  n.requests = std::move(requests.value());
   auto status = Impl::StatusPub::create(p, dds::kTopicMapStatus, dds::TopicQos::status());
   if (!status) return R::failure("status: " + status.error());
   n.status = std::move(status.value());
@@ -256,7 +309,7 @@ Result<std::unique_ptr<MapNode>> MapNode::create(const MapNodeOptions& options, 
 
 void MapNode::run(const std::atomic<bool>& stop) {
   Impl& n = *impl_;
-  std::thread request_thread([&] { n.serve_requests(stop); });
+  std::thread request_thread([&] { n.serve_slow_requests(stop); });
   auto last_status = Clock::now();
   auto last_report = Clock::now();
   auto last_update_report = Clock::now();
@@ -308,8 +361,14 @@ void MapNode::run(const std::atomic<bool>& stop) {
 }
 
 MapNodeCounters MapNode::counters() const {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->counters;
+  MapNodeCounters c;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    c = impl_->counters;
+  }
+  std::lock_guard<std::mutex> lock(impl_->slow_mutex);
+  c.requests_waiting = impl_->slow_requests.size();
+  return c;
 }
 
 ProcessStatusRecord MapNode::status() const {

@@ -19,6 +19,9 @@ struct MapNodeOptions {
   int32_t keyframe_history = 4096;
   double status_period_s = 1.0;
   std::string map_dir;  // where SAVE requests may write ("" = refused)
+  // Costly requests (boxes, grids, maps, saves) waiting for the request
+  // thread; one more is refused at once as busy (counted) instead of piling up.
+  size_t max_queued_requests = 1024;
   // At the stop, how long run() waits for the map's queued integration so
   // that the last map/updates publication carries the final map.
   double final_update_wait_s = 120.0;
@@ -30,6 +33,9 @@ struct MapNodeCounters {
   uint64_t graphs_received = 0;
   uint64_t graphs_queued = 0;
   uint64_t requests = 0;
+  uint64_t requests_quick = 0;    // answered in the DDS thread (is_quick_request)
+  uint64_t requests_queued = 0;   // answered on the request thread
+  uint64_t requests_waiting = 0;  // now in the request thread's queue
   uint64_t replies = 0;
   uint64_t requests_refused = 0;
   // map/updates (config().updates):
@@ -45,7 +51,9 @@ struct MapNodeCounters {
 
 // The map server on DDS: slam/keyframes and slam/graph feed the
 // OccupancyMap (integration runs on the map's worker), map/request is
-// answered on a thread of its own with map/reply, map/status carries the
+// answered with map/reply (point batches and rays in the DDS thread that
+// delivers them, the rest on a request thread of its own, whose queue is
+// bounded: beyond it a request is refused as busy), map/status carries the
 // counters (refusals by reason), and map/updates the occupied leaves for
 // viewers: the map core's UpdatePolicy decides when and what (deltas, every
 // n-th a snapshot, the writer's history depth), the node only sends what it

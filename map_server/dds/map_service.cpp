@@ -43,6 +43,18 @@ void answer(const rgbd_msg::MapRequest& request, rgbd_msg::MapReply* reply, Ask&
   dds::to_msg(*a, reply);
 }
 
+// A reply to `request` with its correlation ids, ok, and the map's version
+// (refusals carry it too).
+rgbd_msg::MapReply reply_to(const OccupancyMap& map, const rgbd_msg::MapRequest& request) {
+  rgbd_msg::MapReply reply;
+  reply.client_id(request.client_id());
+  reply.request_id(request.request_id());
+  reply.type(request.type());
+  reply.ok(true);
+  dds::set_version(map.version(), map.config().tree.resolution_m, map.config().frame_id, &reply);
+  return reply;
+}
+
 }  // namespace
 
 const char* query_name(rgbd_msg::MapQueryType type) {
@@ -67,15 +79,33 @@ const char* query_name(rgbd_msg::MapQueryType type) {
   return "unknown";
 }
 
+bool is_quick_request(const rgbd_msg::MapRequest& request) {
+  switch (request.type()) {
+    case rgbd_msg::MAP_QUERY_POINTS:
+      return request.points().size() <= kQuickPoints;
+    case rgbd_msg::MAP_QUERY_RAY:
+      return true;
+    default:
+      return false;
+  }
+}
+
+rgbd_msg::MapReply refuse_request(const OccupancyMap& map, const rgbd_msg::MapRequest& request,
+                                  const std::string& reason, const std::string& counted_as,
+                                  ServiceCounters* counters) {
+  rgbd_msg::MapReply reply = reply_to(map, request);
+  reply.ok(false);
+  reply.error(reason);
+  if (counters) {
+    ++counters->requests;
+    ++counters->refused[counted_as];
+  }
+  return reply;
+}
+
 rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRequest& request,
                                   const SaveRules& save_rules, ServiceCounters* counters) {
-  rgbd_msg::MapReply reply;
-  reply.client_id(request.client_id());
-  reply.request_id(request.request_id());
-  reply.type(request.type());
-  reply.ok(true);
-  // Refusals carry the map's version too.
-  dds::set_version(map.version(), map.config().tree.resolution_m, map.config().frame_id, &reply);
+  rgbd_msg::MapReply reply = reply_to(map, request);
   if (counters) ++counters->requests;
 
   switch (request.type()) {

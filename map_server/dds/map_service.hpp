@@ -35,4 +35,19 @@ rgbd_msg::MapReply answer_request(const OccupancyMap& map, const rgbd_msg::MapRe
 
 const char* query_name(rgbd_msg::MapQueryType type);
 
+// The refusal of `request` with `reason` (ok == false, the correlation ids
+// and the map's version), counted in `counters` under `counted_as`; for
+// requests the node cannot take (its queue is full).
+rgbd_msg::MapReply refuse_request(const OccupancyMap& map, const rgbd_msg::MapRequest& request,
+                                  const std::string& reason, const std::string& counted_as,
+                                  ServiceCounters* counters);
+
+// Whether answering `request` costs so little (a point batch of at most
+// kQuickPoints, one ray of the map's bounded range) that the node answers it
+// in the DDS thread that delivered it, saving the hand-over to its request
+// thread: on this 2-core VM a thread wake-up costs more than such an answer.
+// Boxes, grids, whole maps and saves take their own thread.
+inline constexpr size_t kQuickPoints = 256;
+bool is_quick_request(const rgbd_msg::MapRequest& request);
+
 }  // namespace rgbd::map

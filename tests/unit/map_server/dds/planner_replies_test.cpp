@@ -56,9 +56,13 @@ class PlannerReplies : public ::testing::Test {
     map::MapNodeOptions options;
     options.dds_xml = kXml;
     options.domain = private_domain();
+    options.max_queued_requests = max_queued_requests_;
     auto node = map::MapNode::create(options, *map_);
     ASSERT_TRUE(node.ok()) << node.error();
     node_ = std::move(node.value());
+    if (run_at_once_) start_server();
+  }
+  void start_server() {
     server_ = std::thread([this] { node_->run(stop_); });
   }
   void TearDown() override {
@@ -110,7 +114,7 @@ class PlannerReplies : public ::testing::Test {
     }
     for (auto& t : threads) t.join();
     EXPECT_EQ(failures.load(), 0);
-    // A reply is taken on the dispatcher thread just before its caller wakes;
+    // A reply is taken in the DDS listener thread just before its caller wakes;
     // the others' replies (unfiltered) may still be on their way.
     for (const auto& c : clients) {
       const uint64_t start = before[static_cast<size_t>(&c - clients.data())].replies_taken;
@@ -130,6 +134,8 @@ class PlannerReplies : public ::testing::Test {
     return deltas;
   }
 
+  size_t max_queued_requests_ = 1024;
+  bool run_at_once_ = true;
   std::unique_ptr<map::OccupancyMap> map_;
   std::unique_ptr<map::MapNode> node_;
   std::atomic<bool> stop_{false};
@@ -258,6 +264,56 @@ TEST(PlannerInFlight, ConnectRefusesAZeroCapAndAnIdTheFilterCannotQuote) {
   auto quoted = planner::PlannerClient::connect(o);
   ASSERT_FALSE(quoted.ok());
   EXPECT_NE(quoted.error().find("client_id"), std::string::npos) << quoted.error();
+}
+
+// Until run() starts the request thread, nothing drains its queue (here of
+// one request): a costly request beyond it is refused at once as busy,
+// counted, while point queries, answered in the DDS thread, go on; once
+// the node runs, the queued one is answered.
+class PlannerBusyServer : public PlannerReplies {
+ protected:
+  PlannerBusyServer() {
+    max_queued_requests_ = 1;
+    run_at_once_ = false;
+  }
+};
+
+TEST_F(PlannerBusyServer, CostlyRequestsBeyondTheQueueAreRefusedAsBusyWhilePointsAreAnswered) {
+  auto waiting = connect("waiting", true);
+  auto refused = connect("refused", true);
+  ASSERT_TRUE(waiting && refused);
+  ElevationQuery grid;
+  grid.min_xy = {-1.0, -1.0};
+  grid.max_xy = {1.0, 1.0};
+  waiting->set_timeout(60s);
+  std::thread first([&] {
+    auto answer = waiting->elevation_grid(grid);
+    EXPECT_TRUE(answer.ok()) << answer.error();
+  });
+  ASSERT_TRUE(eventually([&] { return node_->counters().requests_waiting == 1; }, 30s))
+      << "waited 30 s for the first grid request to reach the request thread's queue";
+
+  auto busy = refused->elevation_grid(grid);
+  ASSERT_FALSE(busy.ok());
+  EXPECT_NE(busy.error().find("map server busy"), std::string::npos) << busy.error();
+  PointsQuery points;
+  points.points = {{0.0, 0.0, 0.5}};
+  auto answered = refused->query_points(points);
+  EXPECT_TRUE(answered.ok()) << answered.error();
+
+  const map::MapNodeCounters before_run = node_->counters();
+  EXPECT_EQ(before_run.requests_waiting, 1u);
+  EXPECT_EQ(before_run.requests_queued, 0u);
+  EXPECT_GE(before_run.requests_quick, 2u);  // the busy refusal and the points
+  EXPECT_EQ(node_->status().rejected["request_busy"], 1u);
+
+  start_server();
+  first.join();
+  const map::MapNodeCounters after_run = node_->counters();
+  EXPECT_EQ(after_run.requests_waiting, 0u);
+  EXPECT_EQ(after_run.requests_queued, 1u);
+  EXPECT_EQ(refused->counters().errors, 1u);
+  EXPECT_EQ(waiting->counters().timeouts, 0u);
 }
 
 }  // namespace

@@ -4,10 +4,14 @@
 // one host: sensor_agent looping a recording of fr1_xyz (--pace reliable: as
 // fast as slam_server acknowledges, so its rate is the mapping throughput),
 // slam_server --dds, map_server, and N planner_worker processes, each with
-// its own PlannerClient asking points, ray, box and elevation queries in
-// turn for --duration seconds. The case with 0 planners is the baseline.
-// Throughput comes from the status topics' own stamps over the same window.
-// Usage: planner_load_benchmark [--planners 8] [--duration 60] [--pace reliable|recorded]
+// --clients-per-process PlannerClients (each on its own thread and
+// participant) asking points, ray, box and elevation queries in turn for
+// --duration seconds, each as fast as its replies come or, with --rate, at a
+// fixed rate (the paced mode). The case with 0 planners is the baseline.
+// Throughput comes from the status topics' own stamps over the same window;
+// the planners' CPU per reply from their processes' CPU time over it.
+// Usage: planner_load_benchmark [--planners 8] [--clients-per-process 1] [--rate 0]
+//                               [--points 64] [--duration 60] [--pace reliable|recorded]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -101,6 +105,7 @@ struct CaseResult {
   uint64_t map_keyframes_total = 0;
   double window_s = 0.0;
   std::map<std::string, double> cpu_percent;  // of one core, over the window
+  double planners_cpu_s = 0.0;                // every planner process, over the window
   double machine_busy_percent = 0.0;          // of both cores
   double load_before = 0.0, load_after = 0.0;
   std::map<std::string, uint64_t> counters;  // summed over the planners
@@ -109,9 +114,9 @@ struct CaseResult {
   std::string map_summary;  // map_server's own request / reply count
 };
 
-CaseResult run_case(int planners, const std::string& recording, const std::string& pace,
-                    double duration_s, int warmup_frames, const std::string& worker_args,
-                    uint32_t domain, const fs::path& dir) {
+CaseResult run_case(int planners, int clients_per_process, const std::string& recording,
+                    const std::string& pace, double duration_s, int warmup_frames,
+                    const std::string& worker_args, uint32_t domain, const fs::path& dir) {
   CaseResult r;
   const std::string d = std::to_string(domain);
   const std::string tag = std::to_string(planners);
@@ -141,9 +146,9 @@ CaseResult run_case(int planners, const std::string& recording, const std::strin
     }
     std::this_thread::sleep_for(100ms);
   }
-  // Time to create N participants and match them on two cores before the
-  // common start.
-  const int64_t start_ms = unix_ms() + 3000 + 500 * planners;
+  // Time to create every client's participant and match them on two cores
+  // before the common start.
+  const int64_t start_ms = unix_ms() + 3000 + 500 * planners * clients_per_process;
   std::vector<std::unique_ptr<ChildProcess>> workers;
   std::vector<fs::path> outs;
   for (int i = 0; i < planners; ++i) {
@@ -155,6 +160,8 @@ CaseResult run_case(int planners, const std::string& recording, const std::strin
                                      kXml,
                                      "--client-id",
                                      "load-" + std::to_string(i),
+                                     "--clients",
+                                     std::to_string(clients_per_process),
                                      "--seed",
                                      std::to_string(i + 1),
                                      "--duration",
@@ -186,7 +193,8 @@ CaseResult run_case(int planners, const std::string& recording, const std::strin
     r.cpu_percent[name] = 100.0 * (rgbd::bench::cpu_seconds(pid) - cpu0[name]) / duration_s;
   double planners_cpu1 = 0.0;
   for (auto& w : workers) planners_cpu1 += rgbd::bench::cpu_seconds(w->pid());
-  r.cpu_percent["planners (all)"] = 100.0 * (planners_cpu1 - planners_cpu0) / duration_s;
+  r.planners_cpu_s = planners_cpu1 - planners_cpu0;
+  r.cpu_percent["planners (all)"] = 100.0 * r.planners_cpu_s / duration_s;
   r.machine_busy_percent = 100.0 * static_cast<double>(machine1.first - machine0.first) /
                            static_cast<double>(machine1.second - machine0.second);
   r.load_after = rgbd::bench::load_average();
@@ -231,6 +239,9 @@ CaseResult run_case(int planners, const std::string& recording, const std::strin
 int main(int argc, char** argv) {
   std::string dataset = std::string(RGBD_SOURCE_DIR) + "/../shared/data/rgbd_dataset_freiburg1_xyz";
   int planners = 8;
+  int clients_per_process = 1;
+  double rate = 0.0;
+  int points = 64;
   double duration_s = 60.0;
   int warmup_frames = 60;
   std::string pace = "reliable";
@@ -244,6 +255,18 @@ int main(int argc, char** argv) {
   app.add_option("--dataset", dataset, "TUM folder, recorded once and looped")
       ->capture_default_str();
   app.add_option("--planners", planners, "planner processes of the loaded case")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--clients-per-process", clients_per_process,
+                 "planner clients in each planner process, each on its own thread")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app.add_option("--rate", rate,
+                 "queries per second of each client (paced mode); 0: as fast as replies come")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--points", points, "points per points query")
+      ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   app.add_option("--duration", duration_s, "seconds of querying (the measured window)")
       ->capture_default_str();
@@ -253,7 +276,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"reliable", "recorded"}))
       ->capture_default_str();
   app.add_option("--worker-args", worker_args,
-                 "more planner_worker options, e.g. \"--points 64 --mix points,box\"");
+                 "more planner_worker options, e.g. \"--mix points,box --timeout-ms 2000\"");
   app.add_option("--domain", domain, "DDS domain id of the first case (the next +1)")
       ->capture_default_str();
   app.add_option("--repetitions", repetitions, "runs of each case, alternating")
@@ -274,8 +297,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", failed.c_str());
     return 1;
   }
-  std::printf("planner_load_benchmark: %d planners x %.0f s, agent pace %s, looping %s\n", planners,
-              duration_s, pace.c_str(), dataset.c_str());
+  const std::string all_worker_args =
+      "--rate " + std::to_string(rate) + " --points " + std::to_string(points) + " " + worker_args;
+  const int clients = planners * clients_per_process;
+  std::printf(
+      "planner_load_benchmark: %d planner processes x %d clients x %.0f s, each client %s, "
+      "%d points per points query, agent pace %s, looping %s\n",
+      planners, clients_per_process, duration_s,
+      rate > 0.0 ? (std::to_string(rate) + " queries/s").c_str() : "at full speed", points,
+      pace.c_str(), dataset.c_str());
   // Alternating cases, so that a change in the other users' load on the
   // shared machine hits both alike.
   std::vector<CaseResult> runs[2];
@@ -284,8 +314,8 @@ int main(int argc, char** argv) {
     for (int c = 0; c < 2; ++c) {
       const int n = c == 0 ? 0 : planners;
       std::fprintf(stderr, "repetition %d: %d planners ...\n", rep + 1, n);
-      CaseResult r =
-          run_case(n, recording, pace, duration_s, warmup_frames, worker_args, next_domain++, dir);
+      CaseResult r = run_case(n, clients_per_process, recording, pace, duration_s, warmup_frames,
+                              all_worker_args, next_domain++, dir);
       if (!r.ok) return 1;
       std::fprintf(stderr, "  %.2f frames/s, %.3f keyframes/s\n", r.slam_fps, r.map_kf_per_s);
       runs[c].push_back(std::move(r));
@@ -301,7 +331,8 @@ int main(int argc, char** argv) {
       load.latency_ms[type].insert(load.latency_ms[type].end(), v.begin(), v.end());
     load.map_summary += "\n  map_server: " + r.map_summary;
   }
-  std::printf("\nreplies (%d planners, %.1f s in all):\n", planners, load.window_s);
+  std::printf("\nreplies (%d clients in %d processes, %.1f s in all):\n", clients, planners,
+              load.window_s);
   auto count = [&](const char* k) {
     auto it = load.counters.find(k);
     return static_cast<unsigned long long>(it == load.counters.end() ? 0 : it->second);
@@ -312,6 +343,11 @@ int main(int argc, char** argv) {
       count("requests"), count("replies"), count("answered"), count("timeouts"), count("wrong"),
       count("mismatched"), count("refused"), count("stray"));
   std::printf("  map_server: %s\n", load.map_summary.c_str());
+  double planners_cpu_s = 0.0;
+  for (const CaseResult& r : runs[1]) planners_cpu_s += r.planners_cpu_s;
+  std::printf(
+      "  planner CPU per reply (client side, every planner process): %.3f ms\n",
+      count("replies") ? 1e3 * planners_cpu_s / static_cast<double>(count("replies")) : 0.0);
   std::printf("\n%-10s %9s %10s %9s %9s %9s %9s\n", "query", "replies", "replies/s", "p50 ms",
               "p90 ms", "p99 ms", "max ms");
   std::vector<double> all;

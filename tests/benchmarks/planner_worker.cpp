@@ -1,12 +1,15 @@
-// planner_worker: one planner process for the load and soak benchmarks. It
-// asks the map server a mix of questions (points, ray, box, elevation) as
-// fast as the replies come (or at --rate), checks that every answer fits its
-// question, and writes its latencies and counters to --out for the parent.
+// planner_worker: one planner process for the load and soak benchmarks, with
+// --clients planner clients (each its own PlannerClient, participant and
+// thread; ids ID-0, ID-1, ... when more than one). Each asks the map server a
+// mix of questions (points, ray, box, elevation) as fast as the replies come
+// (or at --rate queries/s, on a fixed schedule; latency is measured from the
+// send), checks that every answer fits its question; the process writes the
+// latencies and counters of all its clients to --out for the parent.
 // A wrong answer is one whose shape does not fit the request (point count,
 // box voxel total, grid size, ray geometry) or whose map or graph version is
 // older than one this client already saw; a lost one is a timeout.
 //   planner_worker --domain D --dds-xml X --client-id ID --duration S --out FILE
-//                  [--start-at UNIX_MS] [--rate Q] [--mix points,ray,box,elevation]
+//                  [--start-at UNIX_MS] [--rate Q] [--clients N] [--mix points,ray,box,elevation]
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -177,6 +180,85 @@ class Asker {
   MapVersion last_;
 };
 
+struct Settings {
+  double duration_s = 60.0;
+  double rate = 0.0;
+  int64_t start_at_ms = 0;
+  int points = 16;
+  int timeout_ms = 5000;
+  std::vector<std::string> types;
+};
+
+struct ClientResult {
+  bool connected = false;
+  std::map<std::string, std::vector<double>> latency_ms;
+  std::map<std::string, uint64_t> counters;
+};
+
+// One planner client's whole run: connect, wait for the common start, ask.
+ClientResult run_client(rgbd::planner::ClientOptions options, uint32_t seed, const Settings& set) {
+  ClientResult r;
+  options.timeout = std::chrono::milliseconds(set.timeout_ms);
+  auto client = rgbd::planner::PlannerClient::connect(options);
+  if (!client || !(*client)->wait_for_server(60s)) {
+    std::fprintf(stderr, "planner_worker %s: no map server\n", options.client_id.c_str());
+    return r;
+  }
+  r.connected = true;
+  Asker asker(**client, seed, set.points);
+  if (auto s = (*client)->summary(); s && s->resolution_m > 0.0)
+    asker.set_resolution(s->resolution_m);
+  if (set.start_at_ms > 0) {
+    std::this_thread::sleep_until(
+        std::chrono::system_clock::time_point(std::chrono::milliseconds(set.start_at_ms)));
+  }
+  // Counted from here: the stats query above is set-up.
+  const rgbd::planner::ClientCounters before = (*client)->counters();
+  uint64_t timeouts = 0, wrong = 0, answered = 0;
+  const auto start = Clock::now();
+  const auto end = start + std::chrono::duration<double>(set.duration_s);
+  auto next = start;
+  for (size_t q = 0; Clock::now() < end; ++q) {
+    if (set.rate > 0.0) {
+      std::this_thread::sleep_until(next);
+      next += std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double>(1.0 / set.rate));
+    }
+    const std::string& type = set.types[q % set.types.size()];
+    const auto t0 = Clock::now();
+    Outcome o = type == "points" ? asker.points()
+                : type == "ray"  ? asker.ray()
+                : type == "box"  ? asker.box()
+                                 : asker.elevation();
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (o.timeout) {
+      // When in the run: a stall of the server or of the whole machine shows
+      // as a burst of timeouts at one moment in every client.
+      if (timeouts++ < 5)
+        std::fprintf(stderr, "planner_worker %s: %s query lost (no reply in %d ms) at %.1f s\n",
+                     options.client_id.c_str(), type.c_str(), set.timeout_ms,
+                     std::chrono::duration<double>(t0 - start).count());
+      continue;
+    }
+    if (o.answered) ++answered;
+    r.latency_ms[type].push_back(ms);
+    if (!o.wrong.empty() && wrong++ < 5)
+      std::fprintf(stderr, "planner_worker %s: wrong %s answer: %s\n", options.client_id.c_str(),
+                   type.c_str(), o.wrong.c_str());
+  }
+  const rgbd::planner::ClientCounters after = (*client)->counters();
+  r.counters = {{"requests", after.requests - before.requests},
+                {"replies", after.replies - before.replies},
+                {"answered", answered},
+                {"timeouts", timeouts},
+                {"client_timeouts", after.timeouts - before.timeouts},
+                {"refused", after.errors - before.errors},
+                {"stray", after.stray_replies - before.stray_replies},
+                {"mismatched", after.mismatched - before.mismatched},
+                {"wrong", wrong}};
+  return r;
+}
+
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream in(s);
@@ -189,99 +271,69 @@ std::vector<std::string> split(const std::string& s) {
 
 int main(int argc, char** argv) {
   rgbd::planner::ClientOptions options;
-  double duration_s = 60.0;
-  double rate = 0.0;
-  int64_t start_at_ms = 0;
-  int points = 16;
-  int timeout_ms = 5000;
+  Settings set;
+  int clients = 1;
   std::string out_path;
   std::string mix = "points,ray,box,elevation";
   uint32_t seed = 1;
-  CLI::App app{"planner_worker: one planner asking the map server a mix of queries"};
+  CLI::App app{"planner_worker: planner clients asking the map server a mix of queries"};
   app.add_option("--domain", options.domain, "DDS domain id")->capture_default_str();
   app.add_option("--dds-xml", options.dds_xml, "Fast DDS XML profiles")->required();
   app.add_option("--client-id", options.client_id, "planner client id")->required();
-  app.add_option("--duration", duration_s, "seconds of querying")->capture_default_str();
-  app.add_option("--rate", rate, "queries per second; 0: as fast as replies come")
+  app.add_option("--clients", clients, "planner clients in this process, each on its own thread")
+      ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  app.add_option("--start-at", start_at_ms, "start querying at this Unix time (ms)");
-  app.add_option("--points", points, "points per points query")->capture_default_str();
-  app.add_option("--timeout-ms", timeout_ms, "a reply later than this is lost")
+  app.add_option("--duration", set.duration_s, "seconds of querying")->capture_default_str();
+  app.add_option("--rate", set.rate,
+                 "queries per second of each client; 0: as fast as replies come")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--start-at", set.start_at_ms, "start querying at this Unix time (ms)");
+  app.add_option("--points", set.points, "points per points query")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--timeout-ms", set.timeout_ms, "a reply later than this is lost")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--mix", mix, "query types, taken in turn")->capture_default_str();
-  app.add_option("--seed", seed, "random seed")->capture_default_str();
+  app.add_option("--seed", seed, "random seed (client k uses seed + k)")->capture_default_str();
   app.add_option("--out", out_path, "results file for the parent")->required();
   CLI11_PARSE(app, argc, argv);
-  const std::vector<std::string> types = split(mix);
-  for (const auto& t : types) {
+  set.types = split(mix);
+  if (set.types.empty()) {
+    std::fprintf(stderr, "planner_worker: --mix names no query type\n");
+    return 2;
+  }
+  for (const auto& t : set.types) {
     if (t != "points" && t != "ray" && t != "box" && t != "elevation") {
       std::fprintf(stderr, "planner_worker: unknown query type '%s'\n", t.c_str());
       return 2;
     }
   }
-  options.timeout = std::chrono::milliseconds(timeout_ms);
-  auto client = rgbd::planner::PlannerClient::connect(options);
-  if (!client || !(*client)->wait_for_server(60s)) {
-    std::fprintf(stderr, "planner_worker %s: no map server\n", options.client_id.c_str());
-    return 1;
-  }
-  Asker asker(**client, seed, points);
-  if (auto s = (*client)->summary(); s && s->resolution_m > 0.0)
-    asker.set_resolution(s->resolution_m);
-  if (start_at_ms > 0) {
-    std::this_thread::sleep_until(
-        std::chrono::system_clock::time_point(std::chrono::milliseconds(start_at_ms)));
-  }
-  // Counted from here: the stats query above is set-up.
-  const rgbd::planner::ClientCounters before = (*client)->counters();
-
-  std::map<std::string, std::vector<double>> latency_ms;
-  uint64_t timeouts = 0, wrong = 0, answered = 0;
+  std::vector<ClientResult> results(static_cast<size_t>(clients));
+  std::vector<std::thread> threads;
   const auto start = Clock::now();
-  const auto end = start + std::chrono::duration<double>(duration_s);
-  auto next = start;
-  for (size_t q = 0; Clock::now() < end; ++q) {
-    if (rate > 0.0) {
-      std::this_thread::sleep_until(next);
-      next +=
-          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
-    }
-    const std::string& type = types[q % types.size()];
-    const auto t0 = Clock::now();
-    Outcome o = type == "points" ? asker.points()
-                : type == "ray"  ? asker.ray()
-                : type == "box"  ? asker.box()
-                                 : asker.elevation();
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-    if (o.timeout) {
-      // When in the run: a stall of the server or of the whole machine shows
-      // as a burst of timeouts at one moment in every client.
-      if (timeouts++ < 5)
-        std::fprintf(stderr, "planner_worker %s: %s query lost (no reply in %d ms) at %.1f s\n",
-                     options.client_id.c_str(), type.c_str(), timeout_ms,
-                     std::chrono::duration<double>(t0 - start).count());
-      continue;
-    }
-    if (o.answered) ++answered;
-    latency_ms[type].push_back(ms);
-    if (!o.wrong.empty() && wrong++ < 5)
-      std::fprintf(stderr, "planner_worker %s: wrong %s answer: %s\n", options.client_id.c_str(),
-                   type.c_str(), o.wrong.c_str());
+  for (int k = 0; k < clients; ++k) {
+    rgbd::planner::ClientOptions o = options;
+    if (clients > 1) o.client_id += "-" + std::to_string(k);
+    threads.emplace_back([&results, &set, o, k, seed] {
+      results[static_cast<size_t>(k)] = run_client(o, seed + static_cast<uint32_t>(k), set);
+    });
   }
+  for (auto& t : threads) t.join();
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  const rgbd::planner::ClientCounters after = (*client)->counters();
+  std::map<std::string, uint64_t> counters;
+  std::map<std::string, std::vector<double>> latency_ms;
+  for (const ClientResult& r : results) {
+    if (!r.connected) return 1;
+    for (const auto& [k, v] : r.counters) counters[k] += v;
+    for (const auto& [type, v] : r.latency_ms)
+      latency_ms[type].insert(latency_ms[type].end(), v.begin(), v.end());
+  }
 
   std::ofstream out(out_path + ".tmp");
-  out << "seconds " << seconds << "\n"
-      << "requests " << after.requests - before.requests << "\n"
-      << "replies " << after.replies - before.replies << "\n"
-      << "answered " << answered << "\n"
-      << "timeouts " << timeouts << "\n"
-      << "client_timeouts " << after.timeouts - before.timeouts << "\n"
-      << "refused " << after.errors - before.errors << "\n"
-      << "stray " << after.stray_replies - before.stray_replies << "\n"
-      << "mismatched " << after.mismatched - before.mismatched << "\n"
-      << "wrong " << wrong << "\n";
+  out << "seconds " << seconds << "\n";
+  for (const auto& [k, v] : counters) out << k << " " << v << "\n";
   for (const auto& [type, values] : latency_ms) {
     out << "latency " << type << " " << values.size();
     for (double v : values) out << " " << v;

@@ -17,7 +17,10 @@ rgbd_set_warnings(slam_eval)
 
 # rgbd_planner_client: the planners' map-server client (request/reply over
 # DDS with correlation ids and timeouts); callers never see DDS.
-add_library(rgbd_planner_client planner/planner_client.cpp)
+# Also the planner's local occupancy mirror of map/updates (the index is
+# DDS-free, local_occupancy.*; the subscription is occupancy_mirror.*).
+add_library(rgbd_planner_client planner/planner_client.cpp planner/local_occupancy.cpp
+                                planner/occupancy_mirror.cpp)
 target_include_directories(rgbd_planner_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(rgbd_planner_client PUBLIC rgbd_common Eigen3::Eigen
                                           PRIVATE rgbd_dds rgbd_wire rgbd_idl)

@@ -1,3 +1,3 @@
-foreach(part eval viewer)
+foreach(part eval planner viewer)
   add_subdirectory(${part})
 endforeach()

@@ -1,7 +1,7 @@
 // The whole chain as real processes on a private domain: sensor_agent ->
 // slam_server --dds -> map_server, with a planner asking questions through
-// the planner client library; then the map server is restarted from its
-// saved map.
+// the planner client library and keeping a local occupancy mirror of
+// map/updates; then the map server is restarted from its saved map.
 
 #include <gtest/gtest.h>
 
@@ -13,9 +13,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <string>
 #include <thread>
 
+#include "clients/planner/occupancy_mirror.hpp"
 #include "clients/planner/planner_client.hpp"
 #include "map_server/core/occupancy_map.hpp"
 #include "tests/process_util.hpp"
@@ -114,6 +116,11 @@ TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
   auto planner = client();
   ASSERT_TRUE(planner);
   ASSERT_TRUE(planner->wait_for_server(30s)) << mapper.output();
+  planner::ClientOptions mirror_options;
+  mirror_options.dds_xml = kXml;
+  mirror_options.domain = domain_;
+  auto mirror = planner::OccupancyMirror::connect(mirror_options);
+  ASSERT_TRUE(mirror.ok()) << mirror.error();
   // Queries are answered while the map is being built.
   auto early = planner->summary();
   ASSERT_TRUE(early.ok()) << early.error();
@@ -159,6 +166,43 @@ TEST_F(MapPipeline, Fr1MapAnswersPlannersIsSavedAndResumesAfterARestart) {
   auto bytes = planner->map_bytes(MapFormat::kBinary);
   ASSERT_TRUE(bytes.ok()) << bytes.error();
   EXPECT_GT(bytes->bytes.size(), 1000u);
+
+  // The planner's local mirror answers point checks as the server does, for
+  // the same map version: at occupied voxels (the box's centres) and random
+  // points around the scene. The mirror trails the server by one update
+  // period (0.5 s); the map settled, so both reach the same version.
+  std::vector<Eigen::Vector3d> checks;
+  auto centres = planner->query_box(box_query({-1.5, -1.5, 0.0}, {1.5, 1.5, 3.0}, true, 20000));
+  ASSERT_TRUE(centres.ok()) << centres.error();
+  checks = centres->occupied_centres;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> around(-1.5, 1.5), height(0.0, 3.0);
+  for (int i = 0; i < 20000; ++i) checks.emplace_back(around(rng), around(rng), height(rng));
+  Result<planner::OccupiedAnswer> local_answer = Result<planner::OccupiedAnswer>::failure("");
+  Result<PointsAnswer> server_answer = Result<PointsAnswer>::failure("");
+  const auto same_deadline = std::chrono::steady_clock::now() + 60s;
+  for (;;) {
+    server_answer = planner->query_points(points_query(checks));
+    ASSERT_TRUE(server_answer.ok()) << server_answer.error();
+    ASSERT_TRUE((*mirror)->wait_for_version(server_answer->version.map_version, 30s))
+        << "waited 30 s for the mirror to reach map version " << server_answer->version.map_version
+        << " (it holds " << (*mirror)->version().map_version << ")";
+    local_answer = (*mirror)->occupied(checks);
+    ASSERT_TRUE(local_answer.ok()) << local_answer.error();
+    if (local_answer->version.map_version == server_answer->version.map_version) break;
+    ASSERT_LT(std::chrono::steady_clock::now(), same_deadline)
+        << "waited 60 s for the server and the mirror to hold the same map version";
+  }
+  size_t occupied_points = 0, differ = 0;
+  for (size_t i = 0; i < checks.size(); ++i) {
+    const bool server_occupied = server_answer->points[i].state == Occupancy::kOccupied;
+    occupied_points += server_occupied ? 1 : 0;
+    differ += server_occupied != (local_answer->occupied[i] != 0) ? 1 : 0;
+  }
+  EXPECT_EQ(differ, 0u) << "of " << checks.size() << " points at map version "
+                        << server_answer->version.map_version;
+  EXPECT_GT(occupied_points, 100u);
+  EXPECT_EQ((*mirror)->counters().updates_refused, 0u);
 
   // Bad requests get an error reply, and the server goes on answering.
   const double nan = std::numeric_limits<double>::quiet_NaN();

@@ -323,8 +323,11 @@ const std::string& PlannerClient::client_id() const {
 }
 
 ClientCounters PlannerClient::counters() const {
+  const uint64_t lost = impl_->replies->counters().lost;
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->counters;
+  ClientCounters c = impl_->counters;
+  c.replies_lost = lost;
+  return c;
 }
 
 void PlannerClient::set_timeout(std::chrono::milliseconds timeout) {

@@ -50,6 +50,9 @@ struct ClientCounters {
   // ones for another client (0 with filter_replies: the filter holds).
   uint64_t replies_taken = 0;
   uint64_t foreign_replies = 0;
+  // Replies DDS reported lost on the way to this client (samples the
+  // server's writer no longer had when this reader asked for them again).
+  uint64_t replies_lost = 0;
   uint64_t in_flight = 0;           // requests (and probes) awaiting a reply now
   uint64_t max_in_flight_seen = 0;  // the most at once so far (<= max_in_flight)
   uint64_t in_flight_waits = 0;     // requests that waited for a free slot

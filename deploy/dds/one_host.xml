@@ -21,6 +21,11 @@
         <transport_id>rgbd_one_host_shm</transport_id>
         <type>SHM</type>
         <segment_size>16777216</segment_size>
+        <!-- Messages a listening port holds; one more from a sender is
+             dropped and left to reliable repair (default 512). A planner
+             process starved of CPU for tens of ms while map/reply carries
+             ~9000 messages/s (replies, gaps, heartbeats) gets near 512. -->
+        <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>rgbd_one_host_udp_lo</transport_id>

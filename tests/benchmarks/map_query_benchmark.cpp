@@ -2,7 +2,9 @@
 // process, with 1 and with 8 planner clients querying at once. It first
 // builds the map the way a user does: sensor_agent replays fr1_xyz to
 // slam_server --dds, which feeds map_server; then the planners ask.
-// CPU per reply: of this process (every client) and of map_server.
+// CPU per reply: of this process (every client) and of map_server. Then the
+// same point checks on a planner's local occupancy mirror of map/updates
+// (no request crosses the wire).
 //   build/benchmarks/map_query_benchmark [--queries N] [--points P] [--clients "1 8"]
 //                                        [--reply-filter on|off]
 
@@ -21,6 +23,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "clients/planner/occupancy_mirror.hpp"
 #include "clients/planner/planner_client.hpp"
 #include "tests/benchmarks/bench_util.hpp"
 #include "tests/process_util.hpp"
@@ -119,8 +122,8 @@ int main(int argc, char** argv) {
       "%d queries per client, %d point(s) per query, in the map's box around the scene, "
       "reply filter %s\n",
       queries, points, reply_filter.c_str());
-  std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s %12s %12s %10s\n", "clients", "p50 ms",
-              "p90 ms", "p99 ms", "max ms", "mean ms", "queries/s", "errors", "wrong",
+  std::printf("%8s %9s %9s %9s %9s %9s %10s %7s %7s %7s %12s %12s %10s\n", "clients", "p50 ms",
+              "p90 ms", "p99 ms", "max ms", "mean ms", "queries/s", "errors", "lost", "wrong",
               "client us/q", "server us/q", "taken/q");
 
   for (int count : client_counts) {
@@ -168,7 +171,11 @@ int main(int argc, char** argv) {
     const double client_cpu = rgbd::bench::cpu_seconds(::getpid()) - client_cpu0;
     const double server_cpu = rgbd::bench::cpu_seconds(mapper.pid()) - server_cpu0;
     uint64_t taken = 0;
-    for (const auto& client : clients) taken += client->counters().replies_taken;
+    uint64_t dds_lost = 0;  // replies DDS reported lost on the way (a timeout each)
+    for (const auto& client : clients) {
+      taken += client->counters().replies_taken;
+      dds_lost += client->counters().replies_lost;
+    }
     taken -= taken_before;
     std::vector<double> all;
     uint64_t errors = 0, wrong = 0;
@@ -180,11 +187,42 @@ int main(int argc, char** argv) {
     }
     for (double v : all) sum += v;
     const double n = static_cast<double>(all.size());
-    std::printf("%8d %9.3f %9.3f %9.3f %9.3f %9.3f %10.0f %7llu %7llu %12.1f %12.1f %10.2f\n",
+    std::printf("%8d %9.3f %9.3f %9.3f %9.3f %9.3f %10.0f %7llu %7llu %7llu %12.1f %12.1f %10.2f\n",
                 count, percentile(all, 0.50), percentile(all, 0.90), percentile(all, 0.99),
                 percentile(all, 1.0), sum / n, n / seconds, static_cast<unsigned long long>(errors),
-                static_cast<unsigned long long>(wrong), 1e6 * client_cpu / n, 1e6 * server_cpu / n,
-                static_cast<double>(taken) / n);
+                static_cast<unsigned long long>(dds_lost), static_cast<unsigned long long>(wrong),
+                1e6 * client_cpu / n, 1e6 * server_cpu / n, static_cast<double>(taken) / n);
+  }
+  auto mirror = rgbd::planner::OccupancyMirror::connect(options);
+  if (!mirror || !(*mirror)->wait_for_version(stats->version.map_version, 60s)) {
+    std::fprintf(stderr, "map_query_benchmark: the occupancy mirror got no map/updates\n");
+    return 1;
+  }
+  {
+    std::mt19937 rng(99);
+    std::uniform_real_distribution<double> xy(-1.0, 1.0), z(0.0, 2.5);
+    std::vector<Eigen::Vector3d> batch(64);
+    const int batches = 20000;
+    size_t occupied = 0;
+    const double cpu0 = rgbd::bench::cpu_seconds(::getpid());
+    const auto t0 = Clock::now();
+    for (int b = 0; b < batches; ++b) {
+      for (auto& p : batch) p = {xy(rng), xy(rng), z(rng)};
+      auto answer = (*mirror)->occupied(batch);
+      if (!answer) {
+        std::fprintf(stderr, "map_query_benchmark: mirror: %s\n", answer.error().c_str());
+        return 1;
+      }
+      for (uint8_t o : answer->occupied) occupied += o;
+    }
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double cpu = rgbd::bench::cpu_seconds(::getpid()) - cpu0;
+    const double checks = 64.0 * batches;
+    std::printf(
+        "local occupancy mirror (map version %llu, %zu occupied leaves): %.0f point checks/s in "
+        "batches of 64, %.3f us CPU per check, %zu of %.0f occupied\n",
+        static_cast<unsigned long long>((*mirror)->version().map_version),
+        (*mirror)->occupied_leaves(), checks / s, 1e6 * cpu / checks, occupied, checks);
   }
   mapper.signal(SIGTERM);
   mapper.wait(120s);

@@ -40,7 +40,8 @@ bash deploy/build.sh >"$root/build.log" 2>&1 || { tail -60 "$root/build.log"; ex
 step_done "full build"
 
 echo "run_tests: tests"
-ctest --test-dir "$root/build" --output-on-failure -j "$(nproc)" --timeout 600
+# -LE arm64: the cross-built arm64 agent's test is opt-in (deploy/cross/README.md).
+ctest --test-dir "$root/build" --output-on-failure -j "$(nproc)" --timeout 600 -LE arm64
 step_done "tests"
 
 # The whole suite under the sanitizers is tests/run_sanitized.sh (address,

@@ -61,6 +61,20 @@ add_test(NAME accuracy_protocol_refuses_held_out_frames
                  --sequence ${CMAKE_CURRENT_SOURCE_DIR} --last 600)
 set_tests_properties(accuracy_protocol_refuses_held_out_frames PROPERTIES LABELS "static;quick"
                      PASS_REGULAR_EXPRESSION "frames 500[.][.] are held out; --last 600 needs --acceptance")
+# The cross-built arm64 agent (deploy/cross/build_arm64.sh) under qemu-aarch64
+# against this build's slam_server over DDS: 200 of 200 frames, ATE within
+# 1 mm of the native agent's run. Label `arm64`, opt-in: the arm64 sysroot
+# and the cross build take longer than the CI's budget allows, so
+# deploy/run_tests.sh runs ctest with -LE arm64, and without a cross build
+# the test is skipped (77). Run: ctest --test-dir build -L arm64 --output-on-failure
+set(RGBD_ARM64_BUILD_DIR "${PROJECT_SOURCE_DIR}/build-arm64" CACHE PATH
+    "The cross build of deploy/cross/build_arm64.sh that the arm64 test runs")
+add_test(NAME arm64_agent_replay
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cross/arm64_agent_test.sh
+          --native-bin ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} --arm64-build ${RGBD_ARM64_BUILD_DIR}
+          --dataset ${RGBD_DATA_DIR}/rgbd_dataset_freiburg1_xyz)
+set_tests_properties(arm64_agent_replay PROPERTIES LABELS "arm64" SKIP_RETURN_CODE 77 TIMEOUT 2400
+                                                   RUN_SERIAL TRUE)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt AND RGBD_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()

@@ -8,7 +8,10 @@
 # ATE of the two runs (slam_eval against the ground truth) are within 1 mm.
 # Prints frames, both ATEs, the arm64 agent's size and its CPU per frame
 # under emulation (qemu-user translating aarch64 on this x86 host: not the
-# speed of a real arm64 board).
+# speed of a real arm64 board). Under qemu-user 7.2 the agent gets a small
+# preloaded shim for one socket option the emulator does not translate
+# (qemu_sockopt_shim.c); the agent, Fast DDS and every library are the real
+# arm64 builds.
 #
 #   tests/cross/arm64_agent_test.sh --native-bin DIR [--arm64-build DIR] [--sysroot DIR]
 #                                   [--dataset DIR] [--work DIR]
@@ -64,11 +67,18 @@ fi
 [[ -f $sysroot/lib/ld-linux-aarch64.so.1 ]] ||
   { echo "arm64_agent_test: '$sysroot' is not the arm64 sysroot (no lib/ld-linux-aarch64.so.1)" >&2; exit 2; }
 
+# qemu-user 7.2 does not translate setsockopt(IP_MULTICAST_IF), without which
+# Fast DDS opens no UDP output channel: the shim (see its header) is
+# preloaded into the emulated agent only.
+shim_source="$here/qemu_sockopt_shim.c"
+
 xml="$repo/deploy/cross/one_host_udp.xml"
 profile=rgbd_one_host_udp
-# This test's own DDS domains (the tests draw from 1..232, see tests/e2e).
-native_domain=241
-arm64_domain=242
+# Private DDS domains. Fast DDS's UDP ports allow 0..232 and the tests draw
+# from all of 1..232, so, like tests/unit/common/dds, two from 1..200 by the
+# process id (a crossing with another run would show in the frame counts).
+native_domain=$((1 + $$ % 200))
+arm64_domain=$((1 + ($$ + 100) % 200))
 own_work=0
 if [[ -z $work ]]; then
   work=$(mktemp -d)
@@ -145,10 +155,17 @@ check() {
   fi
 }
 
+shim="$work/qemu_sockopt_shim.so"
+if ! aarch64-linux-gnu-gcc --sysroot="$sysroot" -O2 -Wall -Wextra -Wpedantic -Werror -fPIC -shared \
+  -o "$shim" "$shim_source" -ldl; then
+  echo "arm64_agent_test: could not build $shim_source for arm64" >&2
+  exit 1
+fi
+
 echo "arm64_agent_test: native agent -> native slam_server (domain $native_domain, UDP on 127.0.0.1)"
 run_pair native "$native_domain" "$native_bin/sensor_agent"
 echo "arm64_agent_test: arm64 agent under $qemu -> native slam_server (domain $arm64_domain)"
-run_pair arm64 "$arm64_domain" "$qemu" -L "$sysroot" "$arm64_agent"
+run_pair arm64 "$arm64_domain" "$qemu" -L "$sysroot" -E "LD_PRELOAD=$shim" "$arm64_agent"
 
 for name in native arm64; do
   if ! "$native_bin/slam_eval" --groundtruth "$dataset/groundtruth.txt" --estimate "$work/$name.txt" \
@@ -165,7 +182,9 @@ difference=$(awk -v a="$arm64_ate" -v n="$native_ate" 'BEGIN {d = a - n; if (d <
 frames_sent=$(field frames_sent "$work/arm64.agent.log")
 poses=$(grep -c '^[0-9]' "$work/arm64.txt" || true)
 native_poses=$(grep -c '^[0-9]' "$work/native.txt" || true)
-received=$(grep -o 'DDS: [0-9]* frames received, [0-9]* rejected, [0-9]* missing' "$work/arm64.server.log" || true)
+summary() { grep -o 'DDS: [0-9]* frames received, [0-9]* rejected, [0-9]* missing' "$1" || true; }
+received=$(summary "$work/arm64.server.log")
+native_received=$(summary "$work/native.server.log")
 
 echo "arm64_agent_test: results"
 printf '  %-8s %8s %7s %10s %14s %10s\n' run "frames" poses "ATE mm" "CPU ms/frame" "wall s"
@@ -174,13 +193,16 @@ for name in native arm64; do
     "$(grep -c '^[0-9]' "$work/$name.txt")" "$(ate "$work/$name.ate.json")" \
     "$(field cpu_ms_per_frame "$work/$name.agent.log")" "$(cat "$work/$name.wall")"
 done
-echo "  server (arm64 run): ${received:-no DDS summary line}"
+echo "  server, native run: ${native_received:-no DDS summary line}"
+echo "  server, arm64 run:  ${received:-no DDS summary line}"
 echo "  arm64 sensor_agent: $(stat -c %s "$arm64_agent") bytes ($(readelf -h "$arm64_agent" | sed -n 's/^ *Class: *//p') $machine)"
 echo "  (CPU ms/frame: the agent's own accounting; arm64 = under qemu-user on this host," \
   "not the speed of a real arm64 board)"
+all200="DDS: 200 frames received, 0 rejected, 0 missing"
 check "the arm64 agent sent 200 frames (sent $frames_sent)" '[[ $frames_sent == 200 ]]'
 check "the server received 200 of 200, none rejected or missing ($received)" \
-  '[[ $received == "DDS: 200 frames received, 0 rejected, 0 missing" ]]'
+  '[[ $received == "$all200" ]]'
+check "the native reference run got 200 of 200 as well ($native_received)" '[[ $native_received == "$all200" ]]'
 check "200 poses in the arm64 run's trajectory ($poses; native run: $native_poses)" \
   '[[ $poses == 200 && $native_poses == 200 ]]'
 check "ATE within 1 mm of the native agent's run ($arm64_ate vs $native_ate mm, difference $difference)" \

@@ -151,9 +151,10 @@ EOF
   # paths ("/usr/lib/aarch64-linux-gnu/libjpeg.so.62.3.0"), which CMake does
   # not re-root: put the sysroot in front (CMAKE_SYSROOT, evaluated when the
   # file is read, so the sysroot stays movable).
+  # shellcheck disable=SC2016 # ${CMAKE_SYSROOT} is CMake's, written literally
   find "$sysroot/usr/lib/aarch64-linux-gnu/cmake" "$sysroot/usr/lib/cmake" "$sysroot/usr/share" \
-    -name '*.cmake' -type f -exec grep -lE '[";]/usr/' {} + 2>/dev/null |
-    xargs -r sed -i -E 's#([";])/usr/#\1${CMAKE_SYSROOT}/usr/#g'
+    -name '*.cmake' -type f -exec grep -lZE '[";]/usr/' {} + 2>/dev/null |
+    xargs -0 -r sed -i -E 's#([";])/usr/#\1${CMAKE_SYSROOT}/usr/#g'
   # What the packages' maintainer scripts would do that linking needs: the
   # update-alternatives links of BLAS and LAPACK (OpenCV's core needs them).
   lib=$sysroot/usr/lib/aarch64-linux-gnu
@@ -161,7 +162,7 @@ EOF
     [[ -e $lib/$so ]] && ln -sfn "$so" "$lib/$(basename "$so")"
   done
   echo "$wanted" >"$stamp"
-  echo "build_arm64: sysroot: $(ls "$apt_dir"/cache/archives/*.deb | wc -l) packages, $(du -sh "$sysroot" | cut -f1)"
+  echo "build_arm64: sysroot: $(find "$apt_dir/cache/archives" -name '*.deb' | wc -l) packages, $(du -sh "$sysroot" | cut -f1)"
 fi
 step_done "sysroot"
 
@@ -195,4 +196,27 @@ while read -r soname; do
 done < <(readelf -d "$agent" | sed -n 's/.*Shared library: \[\(.*\)\]/\1/p')
 mapfile -t runtime < <(printf '%s\n' "${runtime[@]}" | sort -u)
 echo "build_arm64: the board's runtime packages (Debian 12 arm64): ${runtime[*]}"
+
+# The bundle for the board: what deploy/systemd/install_robot_agent.sh
+# installs, in the layout of deploy/systemd/README.md.
+bundle=$build_dir/rgbd-agent-arm64
+rm -rf "$bundle" "$bundle.tar.gz"
+install -d "$bundle/opt/rgbd/bin" "$bundle/etc/rgbd/dds" "$bundle/etc/systemd/system" \
+  "$bundle/etc/sysusers.d" "$bundle/etc/sysctl.d" "$bundle/opt/rgbd/share/doc/systemd"
+install -m755 "$agent" "$build_dir/bin/oni_probe" "$bundle/opt/rgbd/bin/"
+install -m644 "$root/deploy/config/sensor_agent.yaml" "$root/deploy/systemd/agent.env.example" "$bundle/etc/rgbd/"
+install -m644 "$root/deploy/dds/lan.xml" "$root/deploy/dds/wifi.xml" "$bundle/etc/rgbd/dds/"
+install -m644 "$root/deploy/systemd/rgbd-sensor-agent.service" "$bundle/etc/systemd/system/"
+install -m644 "$root/deploy/systemd/rgbd.sysusers.conf" "$bundle/etc/sysusers.d/rgbd.conf"
+install -m644 "$root/deploy/systemd/90-rgbd-dds.conf" "$bundle/etc/sysctl.d/"
+install -m644 "$root/deploy/systemd/README.md" "$bundle/opt/rgbd/share/doc/systemd/"
+install -m755 "$root/deploy/systemd/install_robot_agent.sh" "$bundle/"
+{
+  echo "# Debian 12 packages the agent's shared libraries come from (deploy/cross/build_arm64.sh)"
+  echo "arch: arm64"
+  printf '%s\n' "${runtime[@]}"
+} >"$bundle/runtime-packages.txt"
+tar -C "$build_dir" -czf "$bundle.tar.gz" "$(basename "$bundle")"
+echo "build_arm64: board bundle $bundle.tar.gz ($(($(stat -c %s "$bundle.tar.gz") / 1024)) KiB;" \
+  "on the board: tar xzf, then sudo ./install_robot_agent.sh)"
 echo "build_arm64: done in $(($(date +%s) - started)) s; agent: $agent"

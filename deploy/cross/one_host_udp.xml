@@ -2,12 +2,11 @@
 <!--
   One-host profile without shared memory, for an emulated arm64 process
   (qemu-aarch64) talking to native ones: ../dds/one_host.xml with its SHM
-  transport left out. Fast DDS's shared-memory transport keeps its locks and
-  ring buffers as in-memory structures laid out by each process's own ABI
-  (glibc's pthread and Boost.Interprocess objects differ in size between
-  aarch64 and x86-64), so an emulated and a native participant must not share
-  segments; everything goes over UDPv4 on 127.0.0.1 instead. Nothing leaves
-  the host.
+  transport left out. Fast DDS's shared-memory segments hold in-memory
+  structures laid out by each process's own ABI: with one_host.xml the
+  emulated arm64 agent aborts at start in a Boost.Interprocess alignment
+  assertion on the native server's segments. Everything goes over UDPv4 on
+  127.0.0.1 instead. Nothing leaves the host. See README.md here.
 
   Participant profile: "rgbd_one_host_udp".
 -->

@@ -146,8 +146,9 @@ run_pair() {
 field() { grep '^agent_result ' "$2" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
 
 failures=0
+# check DESCRIPTION RESULT: RESULT "yes" passes, anything else fails.
 check() {
-  if eval "$2"; then
+  if [[ $2 == yes ]]; then
     echo "  ok: $1"
   else
     echo "  FAILED: $1" >&2
@@ -199,14 +200,15 @@ echo "  arm64 sensor_agent: $(stat -c %s "$arm64_agent") bytes ($(readelf -h "$a
 echo "  (CPU ms/frame: the agent's own accounting; arm64 = under qemu-user on this host," \
   "not the speed of a real arm64 board)"
 all200="DDS: 200 frames received, 0 rejected, 0 missing"
-check "the arm64 agent sent 200 frames (sent $frames_sent)" '[[ $frames_sent == 200 ]]'
+check "the arm64 agent sent 200 frames (sent $frames_sent)" "$([[ $frames_sent == 200 ]] && echo yes)"
 check "the server received 200 of 200, none rejected or missing ($received)" \
-  '[[ $received == "$all200" ]]'
-check "the native reference run got 200 of 200 as well ($native_received)" '[[ $native_received == "$all200" ]]'
+  "$([[ $received == "$all200" ]] && echo yes)"
+check "the native reference run got 200 of 200 as well ($native_received)" \
+  "$([[ $native_received == "$all200" ]] && echo yes)"
 check "200 poses in the arm64 run's trajectory ($poses; native run: $native_poses)" \
-  '[[ $poses == 200 && $native_poses == 200 ]]'
+  "$([[ $poses == 200 && $native_poses == 200 ]] && echo yes)"
 check "ATE within 1 mm of the native agent's run ($arm64_ate vs $native_ate mm, difference $difference)" \
-  'awk -v d="$difference" "BEGIN {exit !(d <= 1.0)}"'
+  "$(awk -v d="$difference" 'BEGIN {if (d <= 1.0) print "yes"}')"
 if [[ $failures -ne 0 ]]; then
   echo "arm64_agent_test: $failures check(s) failed" >&2
   exit 1

@@ -21,13 +21,16 @@
 #    warnings as errors, as deploy/build.sh does natively.
 #
 # Defaults: --sysroot-root /opt/rgbd-arm64 ($RGBD_ARM64_ROOT), --build
-# build-arm64 in the checkout ($RGBD_BUILD_DIR), --jobs nproc ($RGBD_JOBS).
+# build-arm64 in the checkout ($RGBD_ARM64_BUILD_DIR), --jobs nproc
+# ($RGBD_JOBS). A build folder configured without this toolchain (a native
+# one) is refused. To take Debian's newest arm64 packages, delete
+# /opt/rgbd-arm64/sysroot.stamp: the next run makes the sysroot again.
 # Exit 0 with the binaries built; 1 on any failure (with what failed); 2 on
 # a bad argument.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 arm_root=${RGBD_ARM64_ROOT:-/opt/rgbd-arm64}
-build_dir=${RGBD_BUILD_DIR:-$root/build-arm64}
+build_dir=${RGBD_ARM64_BUILD_DIR:-$root/build-arm64}
 jobs=${RGBD_JOBS:-$(nproc)}
 
 usage() { sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'; }
@@ -45,6 +48,12 @@ mkdir -p "$arm_root" "$build_dir"
 arm_root=$(cd "$arm_root" && pwd)
 build_dir=$(cd "$build_dir" && pwd)
 sysroot=$arm_root/sysroot
+toolchain=$root/deploy/cross/aarch64-linux-gnu.cmake
+if [[ -f $build_dir/CMakeCache.txt ]] && ! grep -q "^CMAKE_TOOLCHAIN_FILE:.*=$toolchain\$" "$build_dir/CMakeCache.txt"; then
+  echo "build_arm64: $build_dir holds a build configured without $toolchain (a native build?);" \
+    "give the cross build its own folder (--build)" >&2
+  exit 2
+fi
 started=$(date +%s)
 step_started=$started
 step_done() {
@@ -168,7 +177,7 @@ step_done "sysroot"
 
 # --- 3. configure and build -------------------------------------------------
 export CCACHE_BASEDIR="$root"
-if ! cmake -S "$root" -B "$build_dir" -DCMAKE_TOOLCHAIN_FILE="$root/deploy/cross/aarch64-linux-gnu.cmake" \
+if ! cmake -S "$root" -B "$build_dir" -DCMAKE_TOOLCHAIN_FILE="$toolchain" \
   -DRGBD_ARM64_SYSROOT="$sysroot" -DRGBD_AGENT_ONLY=ON -DCMAKE_BUILD_TYPE=Release \
   -DRGBD_WARNINGS_AS_ERRORS=ON >"$build_dir.configure.log" 2>&1; then
   cat "$build_dir.configure.log"
@@ -203,7 +212,9 @@ bundle=$build_dir/rgbd-agent-arm64
 rm -rf "$bundle" "$bundle.tar.gz"
 install -d "$bundle/opt/rgbd/bin" "$bundle/etc/rgbd/dds" "$bundle/etc/systemd/system" \
   "$bundle/etc/sysusers.d" "$bundle/etc/sysctl.d" "$bundle/opt/rgbd/share/doc/systemd"
-install -m755 "$agent" "$build_dir/bin/oni_probe" "$bundle/opt/rgbd/bin/"
+# Stripped of the symbol table (Release has no debug information anyway).
+install -m755 -s --strip-program=aarch64-linux-gnu-strip "$agent" "$build_dir/bin/oni_probe" \
+  "$bundle/opt/rgbd/bin/"
 install -m644 "$root/deploy/config/sensor_agent.yaml" "$root/deploy/systemd/agent.env.example" "$bundle/etc/rgbd/"
 install -m644 "$root/deploy/dds/lan.xml" "$root/deploy/dds/wifi.xml" "$bundle/etc/rgbd/dds/"
 install -m644 "$root/deploy/systemd/rgbd-sensor-agent.service" "$bundle/etc/systemd/system/"

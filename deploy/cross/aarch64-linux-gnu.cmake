@@ -42,7 +42,7 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
 
 # pkg-config (libopenni2) reads the sysroot's .pc files and prefixes their
 # paths with the sysroot.
-set(ENV{PKG_CONFIG_DIR} "")
+set(ENV{PKG_CONFIG_PATH} "")
 set(ENV{PKG_CONFIG_LIBDIR}
     "${RGBD_ARM64_SYSROOT}/usr/lib/aarch64-linux-gnu/pkgconfig:${RGBD_ARM64_SYSROOT}/usr/share/pkgconfig")
 set(ENV{PKG_CONFIG_SYSROOT_DIR} "${RGBD_ARM64_SYSROOT}")

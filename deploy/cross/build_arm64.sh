@@ -179,9 +179,9 @@ step_done "sysroot"
 export CCACHE_BASEDIR="$root"
 if ! cmake -S "$root" -B "$build_dir" -DCMAKE_TOOLCHAIN_FILE="$toolchain" \
   -DRGBD_ARM64_SYSROOT="$sysroot" -DRGBD_AGENT_ONLY=ON -DCMAKE_BUILD_TYPE=Release \
-  -DRGBD_WARNINGS_AS_ERRORS=ON >"$build_dir.configure.log" 2>&1; then
-  cat "$build_dir.configure.log"
-  echo "build_arm64: CMake configure failed (log: $build_dir.configure.log)" >&2
+  -DRGBD_WARNINGS_AS_ERRORS=ON >"$build_dir/configure.log" 2>&1; then
+  cat "$build_dir/configure.log"
+  echo "build_arm64: CMake configure failed (log: $build_dir/configure.log)" >&2
   exit 1
 fi
 cmake --build "$build_dir" -j "$jobs"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages the project builds and tests with, and the
-# viewer page's front-end package (three.js, from the npm registry, pinned by
-# clients/viewer/web/package-lock.json).
+# viewer's npm packages (three.js for the page, the Foxglove schemas and test
+# client; from the npm registry, pinned by the package-lock.json files).
 # Idempotent: when everything is already installed it returns in about a second.
 set -euo pipefail
 
@@ -39,13 +39,19 @@ else
   echo "install_deps: packages done"
 fi
 
-# The viewer's three.js: `npm ci` when node_modules is absent or older than
-# the lock file (npm writes node_modules/.package-lock.json on install).
-web="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/clients/viewer/web"
-if [[ ! -f "$web/node_modules/.package-lock.json" ||
-      "$web/package-lock.json" -nt "$web/node_modules/.package-lock.json" ]]; then
-  echo "install_deps: npm ci in clients/viewer/web"
-  npm ci --prefix "$web" --no-audit --no-fund --loglevel=error
-else
-  echo "install_deps: viewer front-end packages present"
-fi
+# The viewer's npm packages: three.js for the page (clients/viewer/web), the
+# Foxglove schemas (the build generates .proto files from them) and the
+# Foxglove test client's packages (clients/viewer/foxglove). `npm ci` when
+# node_modules is absent or older than the lock file (npm writes
+# node_modules/.package-lock.json on install).
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+for dir in "$root/clients/viewer/web" "$root/clients/viewer/foxglove"; do
+  name=${dir#"$root/"}
+  if [[ ! -f "$dir/node_modules/.package-lock.json" ||
+        "$dir/package-lock.json" -nt "$dir/node_modules/.package-lock.json" ]]; then
+    echo "install_deps: npm ci in $name"
+    npm ci --prefix "$dir" --no-audit --no-fund --loglevel=error
+  else
+    echo "install_deps: npm packages of $name present"
+  fi
+done

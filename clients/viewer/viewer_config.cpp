@@ -34,6 +34,14 @@ static void fields(Visitor& v, ViewerConfig::Browsers& c) {
   v.field("max_poses", c.max_poses);
 }
 
+template <typename Visitor>
+static void fields(Visitor& v, ViewerConfig::Foxglove& c) {
+  v.field("enabled", c.enabled);
+  v.field("path", c.path);
+  v.field("max_queue_mb", c.max_queue_mb);
+  v.field("flush_period_s", c.flush_period_s);
+}
+
 namespace {
 
 void check(const ViewerConfig& c, std::vector<std::string>& errors) {
@@ -54,6 +62,13 @@ void check(const ViewerConfig& c, std::vector<std::string>& errors) {
   require(std::isfinite(c.browsers.counters_period_s) && c.browsers.counters_period_s > 0.0,
           "browsers.counters_period_s must be > 0");
   require(c.browsers.max_poses >= 1, "browsers.max_poses must be >= 1");
+  require(c.foxglove.path.size() >= 2 && c.foxglove.path.front() == '/' &&
+              c.foxglove.path != "/ws" && c.foxglove.path.find_first_of("?# ") == std::string::npos,
+          "foxglove.path must start with '/', differ from /ws and hold no '?', '#' or space");
+  require(c.foxglove.max_queue_mb >= 1 && c.foxglove.max_queue_mb <= 4096,
+          "foxglove.max_queue_mb must be 1..4096");
+  require(std::isfinite(c.foxglove.flush_period_s) && c.foxglove.flush_period_s > 0.0,
+          "foxglove.flush_period_s must be > 0");
 }
 
 }  // namespace
@@ -67,6 +82,7 @@ Result<ViewerConfig> ViewerConfig::from_yaml(const YAML::Node& root) {
   read_section(r, "dds", config.dds);
   read_section(r, "cloud", config.cloud);
   read_section(r, "browsers", config.browsers);
+  read_section(r, "foxglove", config.foxglove);
   r.reject_unknown_keys();
   if (errors.empty()) check(config, errors);
   if (Status s = config_status(errors); !s) return Result<ViewerConfig>::failure(s.error());
@@ -91,6 +107,7 @@ std::string ViewerConfig::to_yaml() const {
   emit_section(e, "dds", dds);
   emit_section(e, "cloud", cloud);
   emit_section(e, "browsers", browsers);
+  emit_section(e, "foxglove", foxglove);
   e << YAML::EndMap;
   return e.c_str();
 }

@@ -38,6 +38,13 @@ struct ViewerConfig {
     uint64_t max_poses = 200000;     // trajectory kept for late browsers (~2 h at 30 Hz)
   } browsers;
 
+  struct Foxglove {
+    bool enabled = true;
+    std::string path = "/foxglove";  // WebSocket path on the HTTP port
+    int max_queue_mb = 16;           // a client further behind is dropped to the latest state
+    double flush_period_s = 0.5;     // trajectory and voxel messages, at most this often
+  } foxglove;
+
   static Result<ViewerConfig> load(const std::string& path);
   static Result<ViewerConfig> from_yaml(const YAML::Node& root);
   Status validate() const;

@@ -11,10 +11,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include "clients/viewer/foxglove_server.hpp"
 #include "clients/viewer/viewer_config.hpp"
 #include "clients/viewer/viewer_model.hpp"
 #include "clients/viewer/viewer_node.hpp"
 #include "clients/viewer/web_server.hpp"
+#include "clients/viewer/ws_upgrade.hpp"
 #include "common/allocator_tuning.hpp"
 #include "common/logging.hpp"
 
@@ -84,9 +86,30 @@ int main(int argc, char** argv) {
   // The model's sink needs the server and the server's snapshot handler the
   // model: the sink reads this pointer, set once the server runs.
   std::atomic<rgbd::viewer::WebServer*> web{nullptr};
+  // The Foxglove endpoint runs on the web server's I/O thread.
+  std::unique_ptr<rgbd::viewer::FoxgloveServer> foxglove;
+  if (config.foxglove.enabled) {
+    rgbd::viewer::FoxgloveOptions fox;
+    fox.name = config.name;
+    fox.max_queue_bytes = static_cast<size_t>(config.foxglove.max_queue_mb) << 20;
+    fox.flush_period_s = config.foxglove.flush_period_s;
+    fox.channels.max_poses = config.browsers.max_poses;
+    foxglove = std::make_unique<rgbd::viewer::FoxgloveServer>(fox, [&](std::function<void()> work) {
+      if (auto* server = web.load()) server->post(std::move(work));
+    });
+  }
   rgbd::viewer::ViewerModel model(config.name, cloud, [&](const rgbd::viewer::WireMessagePtr& m) {
-    if (auto* server = web.load()) server->broadcast(m);
+    if (auto* server = web.load()) {
+      server->broadcast(m);
+      if (foxglove) foxglove->publish(m);
+    }
   });
+  if (foxglove) {
+    model.set_keyframe_observer([&](const rgbd::KeyframeRecord& k) {
+      if (k.frame.color_codec == rgbd::codec::ColorCodec::kJpeg)
+        foxglove->publish_image(k.frame.stamp_ns, k.frame.color);
+    });
+  }
 
   const auto started = std::chrono::steady_clock::now();
   auto uptime_s = [&] {
@@ -111,6 +134,12 @@ int main(int argc, char** argv) {
   rgbd::viewer::WebServer::Handlers handlers;
   handlers.snapshot = [&](uint64_t session) { return model.snapshot(session); };
   handlers.state_json = [&] { return model.counters_json(browser_counters(), uptime_s()); };
+  if (foxglove) {
+    handlers.upgrade_path = config.foxglove.path;
+    handlers.upgrade = [&](rgbd::viewer::WsUpgrade&& upgrade) {
+      foxglove->accept(std::move(upgrade));
+    };
+  }
   auto server = rgbd::viewer::WebServer::start(http, std::move(handlers));
   if (!server) {
     std::fprintf(stderr, "slam_viewer: %s\n", server.error().c_str());
@@ -133,6 +162,9 @@ int main(int argc, char** argv) {
   // Tests and scripts read this line for the port.
   log->info("serving http://{}:{}/ (viewer '{}')", config.http.bind_address, (*server)->port(),
             config.name);
+  if (foxglove)
+    log->info("Foxglove WebSocket: ws://{}:{}{}", config.http.bind_address, (*server)->port(),
+              config.foxglove.path);
 
   auto last_counters = std::chrono::steady_clock::now();
   (*node)->run(g_stop, [&] {
@@ -141,6 +173,7 @@ int main(int argc, char** argv) {
       last_counters = now;
       model.emit_counters(browser_counters(), uptime_s());
     }
+    if (foxglove) foxglove->tick();
   });
 
   log->info("stopping");
@@ -173,5 +206,15 @@ int main(int argc, char** argv) {
                web_counters.bytes_sent / 1e6,
                static_cast<unsigned long long>(web_counters.http_requests),
                static_cast<unsigned long long>(web_counters.http_refused));
+  if (foxglove) {
+    const auto f = foxglove->counters();
+    std::string per_channel;
+    for (const auto& c : rgbd::viewer::foxglove::channels())
+      per_channel += " " + c.topic + "=" + std::to_string(f.sent[c.id]);
+    std::fprintf(stderr,
+                 "foxglove: %llu clients, %llu dropped to the latest state, %.1f MB sent;%s\n",
+                 static_cast<unsigned long long>(f.sessions_total),
+                 static_cast<unsigned long long>(f.drops), f.bytes_sent / 1e6, per_channel.c_str());
+  }
   return 0;
 }

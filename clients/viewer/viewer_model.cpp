@@ -125,6 +125,7 @@ void ViewerModel::on_pose(const PoseRecord& pose) {
 }
 
 Status ViewerModel::on_keyframe(const KeyframeRecord& keyframe) {
+  if (keyframe_observer_) keyframe_observer_(keyframe);
   codec::DecodeFailure failure = codec::DecodeFailure::kNone;
   auto frame = codec::decode_frame(keyframe.frame, &failure);
   if (!frame) {
@@ -235,6 +236,11 @@ void ViewerModel::on_status(const ProcessStatusRecord& status) {
 std::string ViewerModel::counters_json_locked(const BrowserCounters& browsers,
                                               double uptime_s) const {
   const ViewerCounters& c = counters_;
+  json last_pose = nullptr;  // the newest pose (its position and quaternion x, y, z, w)
+  if (!trajectory_.empty()) {
+    const TrajectoryPoint& p = trajectory_.back();
+    last_pose = {{"p", {p.p[0], p.p[1], p.p[2]}}, {"q", {p.q[0], p.q[1], p.q[2], p.q[3]}}};
+  }
   return json{{"type", "counters"},
               {"viewer", name_},
               {"browsers", browsers.browsers},
@@ -252,6 +258,7 @@ std::string ViewerModel::counters_json_locked(const BrowserCounters& browsers,
               {"map_gaps", c.map_gaps},
               {"map_updates_refused", c.map_updates_refused},
               {"cloud_points", c.cloud_points},
+              {"last_pose", last_pose},
               {"uptime_s", uptime_s}}
       .dump();
 }

@@ -75,6 +75,13 @@ class ViewerModel {
 
   ViewerModel(std::string name, const CloudOptions& options, Sink sink);
 
+  // Also shown every keyframe as it comes (the Foxglove server takes its
+  // JPEG). Set before the model is fed; called on the feeding thread.
+  using KeyframeObserver = std::function<void(const KeyframeRecord&)>;
+  void set_keyframe_observer(KeyframeObserver observer) {
+    keyframe_observer_ = std::move(observer);
+  }
+
   void on_pose(const PoseRecord& pose);
   // Decodes the agent's frame into a subsampled coloured cloud; the reason
   // when it cannot (counted, the model is unchanged).
@@ -109,6 +116,7 @@ class ViewerModel {
   const std::string name_;
   const CloudOptions options_;
   const Sink sink_;
+  KeyframeObserver keyframe_observer_;
   mutable std::mutex mutex_;
   uint64_t seq_ = 0;
   // The map frame of the newest pose: its name, and whether z is up.

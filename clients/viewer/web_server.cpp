@@ -14,6 +14,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "clients/viewer/ws_upgrade.hpp"
 #include "common/logging.hpp"
 
 namespace rgbd::viewer {
@@ -245,6 +246,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       session->start(std::move(request_));
       return;
     }
+    if (websocket::is_upgrade(request_) && server_.handlers.upgrade &&
+        request_.target().substr(0, request_.target().find('?')) == server_.handlers.upgrade_path) {
+      server_.handlers.upgrade(WsUpgrade{stream_.release_socket(), std::move(request_)});
+      return;
+    }
     auto response = std::make_shared<http::response<http::string_body>>(server_.respond(request_));
     http::async_write(stream_, *response,
                       [self = shared_from_this(), response](error_code write_ec, size_t) {
@@ -384,6 +390,10 @@ Result<std::unique_ptr<WebServer>> WebServer::start(const WebServerOptions& opti
 
 void WebServer::broadcast(const WireMessagePtr& message) {
   net::post(*impl_->io, [impl = impl_.get(), message] { impl->deliver(message); });
+}
+
+void WebServer::post(std::function<void()> work) {
+  net::post(*impl_->io, std::move(work));
 }
 
 uint16_t WebServer::port() const {

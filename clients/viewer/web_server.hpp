@@ -13,6 +13,7 @@ namespace rgbd::viewer {
 namespace detail {
 struct WebServerState;  // web_server.cpp
 }
+struct WsUpgrade;  // ws_upgrade.hpp
 
 struct WebServerOptions {
   std::string bind_address = "127.0.0.1";
@@ -42,6 +43,10 @@ class WebServer {
   struct Handlers {
     std::function<Snapshot(uint64_t session)> snapshot;  // called on the I/O thread
     std::function<std::string()> state_json;             // body of /api/state
+    // WebSocket upgrades of `upgrade_path` (the Foxglove endpoint) go to
+    // `upgrade`, called on the I/O thread, which takes the connection.
+    std::string upgrade_path;
+    std::function<void(WsUpgrade&&)> upgrade;
   };
 
   // Binds and starts serving; the reason on failure (port in use, missing
@@ -55,6 +60,8 @@ class WebServer {
   // Queues a live message for every open session. Any thread; calls must
   // come in seq order (the model's sink holds its lock).
   void broadcast(const WireMessagePtr& message);
+  // Runs `work` on the I/O thread (never inside the call). Any thread.
+  void post(std::function<void()> work);
 
   uint16_t port() const;
   WebServerCounters counters() const;

@@ -23,3 +23,9 @@ browsers:
   max_queue_mb: 16             # a browser this far behind gets a fresh snapshot instead
   counters_period_s: 1
   max_poses: 200000            # trajectory kept for browsers that join late (~2 h at 30 Hz)
+
+foxglove:                      # the Foxglove WebSocket protocol, on the HTTP port (PROTOCOL.md)
+  enabled: true
+  path: /foxglove              # Foxglove / Lichtblick: open ws://127.0.0.1:8080/foxglove
+  max_queue_mb: 16             # a client this far behind is dropped to the latest state
+  flush_period_s: 0.5          # trajectory and voxel messages, at most this often

@@ -127,3 +127,14 @@ rgbd_add_test(walking_map_frame_test
   LIBS rgbd_slam_core rgbd_map_core rgbd_sim rgbd_sources rgbd_trajectory_eval
   LABELS e2e)
 target_compile_definitions(walking_map_frame_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# slam_viewer's Foxglove WebSocket endpoint during a real run, read by a
+# Node.js client on @foxglove/ws-protocol + protobufjs
+# (clients/viewer/foxglove, `npm ci` by deploy/install_deps.sh).
+rgbd_add_test(foxglove_test
+  SOURCES foxglove_test.cpp
+  LIBS rgbd_common Boost::headers nlohmann_json::nlohmann_json
+  LABELS e2e
+  SERIAL)
+target_compile_definitions(foxglove_test PRIVATE RGBD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(foxglove_test slam_server sensor_agent map_server slam_viewer)

@@ -8,8 +8,11 @@
 // plus what the viewers cost and received.
 // --pace recorded instead sends at the camera's 30 Hz: then the figure says
 // whether the SLAM still keeps real time with the viewers attached.
+// --foxglove compares N viewers without and with a Foxglove client each
+// (clients/viewer/foxglove/foxglove_check.js: subscribes to every channel and
+// decodes every message), instead of 0 viewers and N.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
-//                              [--pace reliable|recorded]
+//                              [--pace reliable|recorded] [--foxglove]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +21,8 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -49,11 +54,19 @@ struct RunResult {
   uint64_t browser_bytes = 0;
   uint64_t min_viewer_poses = 0;  // the viewer that received the fewest poses
   uint64_t min_viewer_voxels = 0;
+  uint64_t foxglove_messages = 0;  // all Foxglove clients together
   bool ok = false;
 };
 
-RunResult run_once(int viewers, const std::string& recording, int frames, const std::string& pace,
-                   const fs::path& dir, int run_id) {
+nlohmann::json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  std::stringstream text;
+  text << in.rdbuf();
+  return nlohmann::json::parse(text.str(), nullptr, false);
+}
+
+RunResult run_once(int viewers, bool foxglove, const std::string& recording, int frames,
+                   const std::string& pace, const fs::path& dir, int run_id) {
   RunResult r;
   const std::string domain = std::to_string(190 + run_id % 10);
   const std::string tag = std::to_string(run_id);
@@ -92,6 +105,28 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
       }
     });
   }
+  // Foxglove clients (one a viewer), connected and subscribed before the run.
+  std::vector<std::unique_ptr<ChildProcess>> fox_clients;
+  std::vector<fs::path> fox_files;
+  for (size_t i = 0; foxglove && i < ports.size(); ++i) {
+    fox_files.push_back(dir / ("foxglove_" + tag + "_" + std::to_string(i) + ".json"));
+    fox_clients.push_back(std::make_unique<ChildProcess>(
+        std::vector<std::string>{
+            "/usr/bin/env", "node",
+            std::string(RGBD_SOURCE_DIR) + "/clients/viewer/foxglove/foxglove_check.js", "--url",
+            "ws://127.0.0.1:" + std::to_string(ports[i]) + "/foxglove", "--out",
+            fox_files.back().string()},
+        (dir / ("foxglove_" + tag + "_" + std::to_string(i) + ".log")).string()));
+  }
+  for (const fs::path& file : fox_files) {
+    bool ready = false;
+    for (int i = 0; i < 300 && !ready; ++i) {
+      const auto seen = read_json(file);
+      ready = seen.is_object() && seen.value("connected", false) && seen["channels"].size() == 6;
+      if (!ready) std::this_thread::sleep_for(100ms);
+    }
+    if (!ready) std::fprintf(stderr, "a Foxglove client did not connect: %s\n", file.c_str());
+  }
   std::vector<double> cpu_before;
   for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
 
@@ -119,6 +154,14 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
   for (auto& t : browsers) t.join();
   r.browser_messages = messages;
   r.browser_bytes = bytes;
+  for (size_t i = 0; i < fox_clients.size(); ++i) {
+    fox_clients[i]->signal(SIGTERM);
+    fox_clients[i]->wait(10s);
+    const auto seen = read_json(fox_files[i]);
+    if (!seen.is_object()) continue;
+    for (const auto& [topic, channel] : seen["channels"].items())
+      r.foxglove_messages += channel.value("messages", 0);
+  }
   for (auto& v : viewer_processes) {
     v->signal(SIGTERM);
     v->wait(10s);
@@ -140,6 +183,7 @@ int main(int argc, char** argv) {
   int repetitions = 3;
   int frames = 200;
   std::string pace = "reliable";
+  bool foxglove = false;
   CLI::App app{"SLAM throughput over DDS with 0 and with N slam_viewer processes attached"};
   app.add_option("--dataset", dataset, "TUM folder")->capture_default_str();
   app.add_option("--viewers", viewers, "viewer processes of the loaded runs")
@@ -149,6 +193,8 @@ int main(int argc, char** argv) {
   app.add_option("--pace", pace, "agent pace: reliable (throughput) or recorded (30 Hz)")
       ->check(CLI::IsMember({"reliable", "recorded"}))
       ->capture_default_str();
+  app.add_flag("--foxglove", foxglove,
+               "compare N viewers without and with a Foxglove client each (not 0 viewers and N)");
   CLI11_PARSE(app, argc, argv);
   if (!fs::is_directory(dataset)) {
     std::fprintf(stderr, "viewer_load_benchmark: no dataset at %s\n", dataset.c_str());
@@ -180,10 +226,12 @@ int main(int argc, char** argv) {
   int run_id = 0;
   for (int rep = 0; rep < repetitions; ++rep) {
     for (int c = 0; c < 2; ++c) {
-      const int n = c == 0 ? 0 : viewers;
-      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++);
+      const int n = c == 0 && !foxglove ? 0 : viewers;
+      const bool fox = foxglove && c == 1;
+      const RunResult r = run_once(n, fox, recording, frames, pace, dir, run_id++);
       if (!r.ok) return 1;
-      std::fprintf(stderr, "  repetition %d, %d viewers: %.1f frames/s\n", rep + 1, n, r.fps);
+      std::fprintf(stderr, "  repetition %d, %d viewers%s: %.1f frames/s\n", rep + 1, n,
+                   fox ? " + Foxglove clients" : "", r.fps);
       fps[c].push_back(r.fps);
       last[c] = r;
     }
@@ -191,18 +239,25 @@ int main(int argc, char** argv) {
   const double base = median(fps[0]), loaded = median(fps[1]);
   std::printf(
       "viewers  frames/s (median of %d)  ratio  viewer CPU ms/frame (all)  "
-      "browser msgs  browser MB  min poses/viewer  min voxels/viewer\n",
+      "browser msgs  browser MB  min poses/viewer  min voxels/viewer  foxglove msgs\n",
       repetitions);
   for (int c = 0; c < 2; ++c) {
     const RunResult& r = last[c];
-    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu\n",
-                c == 0 ? 0 : viewers, median(fps[c]), median(fps[c]) / base,
+    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu  %13llu\n",
+                c == 0 && !foxglove ? 0 : viewers, median(fps[c]), median(fps[c]) / base,
                 r.viewer_cpu_ms_per_frame, static_cast<unsigned long long>(r.browser_messages),
                 r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
-                static_cast<unsigned long long>(r.min_viewer_voxels));
+                static_cast<unsigned long long>(r.min_viewer_voxels),
+                static_cast<unsigned long long>(r.foxglove_messages));
   }
-  std::printf("throughput ratio with %d viewers (pace %s): %.3f\n", viewers, pace.c_str(),
-              loaded / base);
+  if (foxglove)
+    std::printf(
+        "throughput ratio with a Foxglove client on each of %d viewers vs without (pace "
+        "%s): %.3f\n",
+        viewers, pace.c_str(), loaded / base);
+  else
+    std::printf("throughput ratio with %d viewers (pace %s): %.3f\n", viewers, pace.c_str(),
+                loaded / base);
   fs::remove_all(dir);
   return 0;
 }

@@ -75,6 +75,7 @@ function write() {
 function makeDecoder(channel) {
   if (channel.encoding === "protobuf") {
     if (channel.schemaEncoding !== "protobuf") throw new Error(`schemaEncoding ${channel.schemaEncoding}`);
+    // Field names as in the .proto (snake_case).
     const root = protobuf.Root.fromDescriptor(Buffer.from(channel.schema, "base64"));
     const type = root.lookupType(channel.schemaName);
     return (bytes) => type.toObject(type.decode(bytes), { longs: Number, defaults: true });
@@ -91,27 +92,27 @@ function onMessage(topic, schemaName, m) {
   if (topic === "/tf") {
     const t = m;
     seen.transform.count++;
-    seen.transform.parent = t.parentFrameId;
-    seen.transform.child = t.childFrameId;
+    seen.transform.parent = t.parent_frame_id;
+    seen.transform.child = t.child_frame_id;
     seen.transform.last = {
       p: [t.translation.x, t.translation.y, t.translation.z],
       q: [t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w],
     };
   } else if (schemaName === "foxglove.PosesInFrame") {
     seen.trajectory.count++;
-    seen.trajectory.frame = m.frameId;
+    seen.trajectory.frame = m.frame_id;
     seen.trajectory.lastPoses = m.poses.length;
     const p = m.poses[m.poses.length - 1];
     if (p) seen.trajectory.lastPose = { p: [p.position.x, p.position.y, p.position.z] };
   } else if (topic === "/slam/keyframe_cloud") {
     seen.clouds.count++;
-    if (m.pointStride === 0 || m.data.length % m.pointStride !== 0) seen.clouds.badStride++;
+    if (m.point_stride === 0 || m.data.length % m.point_stride !== 0) seen.clouds.badStride++;
     const hash = crypto.createHash("sha1").update(m.data).digest("hex");
-    cloudHashes.set(hash, m.pointStride ? m.data.length / m.pointStride : 0);
+    cloudHashes.set(hash, m.point_stride ? m.data.length / m.point_stride : 0);
   } else if (topic === "/map/voxels") {
     seen.voxels.count++;
-    seen.voxels.frame = m.frameId;
-    seen.voxels.lastPoints = m.pointStride ? m.data.length / m.pointStride : 0;
+    seen.voxels.frame = m.frame_id;
+    seen.voxels.lastPoints = m.point_stride ? m.data.length / m.point_stride : 0;
   } else if (schemaName === "foxglove.CompressedImage") {
     seen.images.count++;
     seen.images.lastBytes = m.data.length;
@@ -154,9 +155,10 @@ client.on("advertise", (channels) => {
   }
 });
 client.on("message", ({ subscriptionId, data }) => {
-  lastMessageAt = Date.now();
   for (const [, d] of decoders) {
     if (d.subscription !== subscriptionId) continue;
+    // Statuses keep coming after a run: they do not count as activity.
+    if (d.topic !== "/status") lastMessageAt = Date.now();
     seen.channels[d.topic].messages++;
     try {
       const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);

@@ -13,3 +13,10 @@ rgbd_add_test(web_server_test
   SOURCES web_server_test.cpp
   LIBS rgbd_web_server Boost::headers nlohmann_json::nlohmann_json
   LABELS unit QUICK QUICK_EXCEPT "FallsBehind")
+
+# The Foxglove channels from the model's messages, decoded with the generated
+# protobuf classes; the schemas rebuilt into a descriptor pool.
+rgbd_add_test(foxglove_channels_test
+  SOURCES foxglove_channels_test.cpp
+  LIBS rgbd_foxglove rgbd_foxglove_proto rgbd_codecs nlohmann_json::nlohmann_json
+  LABELS unit QUICK)

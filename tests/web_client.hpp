@@ -67,8 +67,16 @@ class WebSocketClient {
     std::string bytes;
   };
 
-  bool connect(uint16_t port, const std::string& target = "/ws") {
+  // `subprotocol`: offered in Sec-WebSocket-Protocol (e.g. foxglove.websocket.v1).
+  bool connect(uint16_t port, const std::string& target = "/ws",
+               const std::string& subprotocol = "") {
     try {
+      if (!subprotocol.empty()) {
+        ws_.set_option(boost::beast::websocket::stream_base::decorator(
+            [subprotocol](boost::beast::websocket::request_type& req) {
+              req.set(boost::beast::http::field::sec_websocket_protocol, subprotocol);
+            }));
+      }
       boost::asio::ip::tcp::resolver resolver(io_);
       boost::beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
       boost::beast::get_lowest_layer(ws_).connect(
@@ -104,6 +112,14 @@ class WebSocketClient {
   }
 
   bool closed() const { return closed_; }
+
+  // Sends a text message (blocking); false if the connection failed.
+  bool send_text(const std::string& text) {
+    boost::beast::error_code ec;
+    ws_.text(true);
+    ws_.write(boost::asio::buffer(text), ec);
+    return !ec;
+  }
 
   void close() {
     boost::beast::error_code ignored;

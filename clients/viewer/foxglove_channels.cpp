@@ -250,7 +250,10 @@ void ChannelState::on_cloud(const WireMessagePtr& message, uint32_t wanted,
   }
   cloud.sent = cloud.pose;
   auto& stored = clouds_[id] = std::move(cloud);
-  if (wanted & (1u << kCloud)) push(kCloud, last_stamp_ns_, encode_cloud(stored), out);
+  if (wanted & (1u << kCloud)) {
+    ++counters_.encoded[kCloud];
+    out.push_back({kCloud, last_stamp_ns_, cloud_payload(stored)});
+  }
 }
 
 void ChannelState::on_graph_json(const json& j, uint32_t wanted, std::vector<Outgoing>& out) {
@@ -261,7 +264,10 @@ void ChannelState::on_graph_json(const json& j, uint32_t wanted, std::vector<Out
     c.pose = floats7(row, 1);
     if (!moved(c.pose, c.sent, options_.resend_move_m, options_.resend_turn_rad)) continue;
     c.sent = c.pose;
-    if (wanted & (1u << kCloud)) push(kCloud, last_stamp_ns_, encode_cloud(c), out);
+    if (wanted & (1u << kCloud)) {
+      ++counters_.encoded[kCloud];
+      out.push_back({kCloud, last_stamp_ns_, cloud_payload(c)});
+    }
   }
 }
 
@@ -319,7 +325,8 @@ void ChannelState::state(uint32_t channel, std::vector<Outgoing>& out) {
         push(kTrajectory, trajectory_.back().stamp_ns, encode_trajectory(), out);
       break;
     case kCloud:
-      for (auto& [id, cloud] : clouds_) push(kCloud, cloud.stamp_ns, encode_cloud(cloud), out);
+      for (auto& [id, cloud] : clouds_)
+        out.push_back({kCloud, cloud.stamp_ns, cloud_payload(cloud)});
       break;
     case kVoxels:
       if (voxels_known_) push(kVoxels, last_stamp_ns_, encode_voxels(), out);
@@ -356,6 +363,14 @@ std::string ChannelState::encode_trajectory() const {
   const size_t step = (n + options_.max_trajectory_out - 1) / options_.max_trajectory_out;
   for (size_t i = (n - 1) % step; i < n; i += step) set_pose(m.add_poses(), trajectory_[i].pose);
   return m.SerializeAsString();
+}
+
+const std::shared_ptr<const std::string>& ChannelState::cloud_payload(Cloud& cloud) {
+  if (!cloud.encoded || cloud.encoded_pose != cloud.pose) {
+    cloud.encoded = std::make_shared<const std::string>(encode_cloud(cloud));
+    cloud.encoded_pose = cloud.pose;
+  }
+  return cloud.encoded;
 }
 
 std::string ChannelState::encode_cloud(const Cloud& cloud) const {

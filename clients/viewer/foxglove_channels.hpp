@@ -96,6 +96,10 @@ class ChannelState {
     std::array<float, 7> pose;  // where the graph puts the keyframe now
     std::array<float, 7> sent;  // where it was last sent
     uint64_t stamp_ns = 0;      // log time of its first message
+    // The PointCloud at `encoded_pose`, kept once made: a late or dropped
+    // client's state shares it instead of encoding every cloud again.
+    std::shared_ptr<const std::string> encoded;
+    std::array<float, 7> encoded_pose{};
   };
   void on_pose_json(const nlohmann::json& j, uint32_t wanted, std::vector<Outgoing>& out);
   void on_trajectory_json(const nlohmann::json& j);
@@ -107,6 +111,7 @@ class ChannelState {
   std::string encode_transform(const PosePoint& p) const;
   std::string encode_trajectory() const;
   std::string encode_cloud(const Cloud& cloud) const;
+  const std::shared_ptr<const std::string>& cloud_payload(Cloud& cloud);
   std::string encode_voxels() const;
 
   const ChannelOptions options_;

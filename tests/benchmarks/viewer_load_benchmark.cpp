@@ -54,7 +54,8 @@ struct RunResult {
   uint64_t browser_bytes = 0;
   uint64_t min_viewer_poses = 0;  // the viewer that received the fewest poses
   uint64_t min_viewer_voxels = 0;
-  uint64_t foxglove_messages = 0;  // all Foxglove clients together
+  uint64_t foxglove_messages = 0;          // all Foxglove clients together
+  double foxglove_cpu_ms_per_frame = 0.0;  // the Node.js clients themselves, all together
   bool ok = false;
 };
 
@@ -127,8 +128,9 @@ RunResult run_once(int viewers, bool foxglove, const std::string& recording, int
     }
     if (!ready) std::fprintf(stderr, "a Foxglove client did not connect: %s\n", file.c_str());
   }
-  std::vector<double> cpu_before;
+  std::vector<double> cpu_before, fox_cpu_before;
   for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
+  for (auto& c : fox_clients) fox_cpu_before.push_back(cpu_seconds(c->pid()));
 
   ChildProcess agent(
       {kBin + "/sensor_agent", "--source", "recording:" + recording, "--pace", pace, "--qos",
@@ -154,6 +156,10 @@ RunResult run_once(int viewers, bool foxglove, const std::string& recording, int
   for (auto& t : browsers) t.join();
   r.browser_messages = messages;
   r.browser_bytes = bytes;
+  double fox_cpu = 0.0;
+  for (size_t i = 0; i < fox_clients.size(); ++i)
+    fox_cpu += cpu_seconds(fox_clients[i]->pid()) - fox_cpu_before[i];
+  r.foxglove_cpu_ms_per_frame = frames > 0 ? 1000.0 * fox_cpu / frames : 0.0;
   for (size_t i = 0; i < fox_clients.size(); ++i) {
     fox_clients[i]->signal(SIGTERM);
     fox_clients[i]->wait(10s);
@@ -239,16 +245,17 @@ int main(int argc, char** argv) {
   const double base = median(fps[0]), loaded = median(fps[1]);
   std::printf(
       "viewers  frames/s (median of %d)  ratio  viewer CPU ms/frame (all)  "
-      "browser msgs  browser MB  min poses/viewer  min voxels/viewer  foxglove msgs\n",
+      "browser msgs  browser MB  min poses/viewer  min voxels/viewer  foxglove msgs  foxglove "
+      "client CPU ms/frame\n",
       repetitions);
   for (int c = 0; c < 2; ++c) {
     const RunResult& r = last[c];
-    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu  %13llu\n",
+    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu  %13llu  %28.2f\n",
                 c == 0 && !foxglove ? 0 : viewers, median(fps[c]), median(fps[c]) / base,
                 r.viewer_cpu_ms_per_frame, static_cast<unsigned long long>(r.browser_messages),
                 r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
                 static_cast<unsigned long long>(r.min_viewer_voxels),
-                static_cast<unsigned long long>(r.foxglove_messages));
+                static_cast<unsigned long long>(r.foxglove_messages), r.foxglove_cpu_ms_per_frame);
   }
   if (foxglove)
     std::printf(

@@ -20,3 +20,10 @@ rgbd_add_test(foxglove_channels_test
   SOURCES foxglove_channels_test.cpp
   LIBS rgbd_foxglove rgbd_foxglove_proto rgbd_codecs nlohmann_json::nlohmann_json
   LABELS unit QUICK)
+
+# The Foxglove endpoint behind the web server on real sockets: subprotocol,
+# subscribe, a slow client dropped to the latest state.
+rgbd_add_test(foxglove_server_test
+  SOURCES foxglove_server_test.cpp
+  LIBS rgbd_foxglove rgbd_foxglove_proto rgbd_web_server Boost::headers nlohmann_json::nlohmann_json
+  LABELS unit)

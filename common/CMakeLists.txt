@@ -6,6 +6,7 @@ add_library(rgbd_common
   checksum.cpp
   config.cpp
   file_io.cpp
+  keyframe_preview.cpp
   logging.cpp
   map_query.cpp
   map_update.cpp

@@ -37,6 +37,24 @@ struct KeyframeRecord {
   codec::EncodedFrame frame;            // frame.sequence / stamp_ns identify the source frame
 };
 
+// A keyframe's depth and colour at a reduced scale (slam/keyframe_previews;
+// common/keyframe_preview.hpp makes and checks one): pixel (i, j) is pixel
+// (i * step, j * step) of the keyframe's frame. What a viewer needs to draw
+// the keyframe's cloud, made once by the SLAM server from the frame it has
+// already decoded.
+struct KeyframePreviewRecord {
+  int64_t id = 0;
+  uint64_t frame_seq = 0;
+  int64_t stamp_ns = 0;
+  Pose T_world_cam = Pose::Identity();  // as estimated when the keyframe was made
+  CameraIntrinsics camera;              // of the full frame
+  int step = 1;
+  int width = 0;                // columns: ceil(camera.width / step)
+  int height = 0;               // rows: ceil(camera.height / step)
+  std::vector<uint16_t> depth;  // width * height raw units (camera.depth_units_per_metre), 0 = none
+  std::vector<uint8_t> rgb;     // width * height * 3
+};
+
 struct KeyframePoseRecord {
   int64_t keyframe_id = 0;
   int64_t stamp_ns = 0;

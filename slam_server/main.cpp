@@ -323,6 +323,12 @@ int main(int argc, char** argv) {
                  "keyframes kept for late-joining map servers and viewers")
       ->needs(dds)
       ->capture_default_str();
+  app.add_option("--preview-step", options.node.preview_step,
+                 "slam/keyframe_previews: every n-th pixel of every n-th row of each keyframe, "
+                 "for viewers")
+      ->check(CLI::Range(1, 64))
+      ->needs(dds)
+      ->capture_default_str();
   app.add_option("--status-period", options.node.status_period_s, "seconds between status samples")
       ->needs(dds)
       ->capture_default_str();

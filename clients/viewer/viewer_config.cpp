@@ -21,6 +21,7 @@ static void fields(Visitor& v, ViewerConfig::Dds& c) {
   v.field("profile", c.profile);
   v.field("domain", c.domain);
   v.field("keyframe_history", c.keyframe_history);
+  v.field("batch_ms", c.batch_ms);
 }
 template <typename Visitor>
 static void fields(Visitor& v, ViewerConfig::Cloud& c) {
@@ -46,6 +47,7 @@ void check(const ViewerConfig& c, std::vector<std::string>& errors) {
   require(c.dds.domain <= 232, "dds.domain must be 0..232");
   require(!c.dds.profile.empty(), "dds.profile must not be empty");
   require(c.dds.keyframe_history >= 1, "dds.keyframe_history must be >= 1");
+  require(c.dds.batch_ms >= 1 && c.dds.batch_ms <= 1000, "dds.batch_ms must be 1..1000");
   require(c.cloud.pixel_step >= 1 && c.cloud.pixel_step <= 64, "cloud.pixel_step must be 1..64");
   require(std::isfinite(c.cloud.max_range_m) && c.cloud.max_range_m > 0.0,
           "cloud.max_range_m must be > 0");

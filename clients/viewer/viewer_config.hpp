@@ -25,10 +25,16 @@ struct ViewerConfig {
     std::string profile = "rgbd_one_host";
     uint32_t domain = 0;
     int keyframe_history = 4096;  // as the SLAM server keeps
+    // The viewer takes what DDS delivered at most once per this period (one
+    // wake-up and one send to the browsers per batch, not per sample).
+    int batch_ms = 40;
   } dds;
 
   struct Cloud {
-    int pixel_step = 8;        // every n-th pixel and row of a keyframe: 80x60 points at VGA
+    // Every n-th pixel and row of a keyframe: 80x60 points at VGA. Taken from
+    // the SLAM server's keyframe previews (every 4th pixel by default): a
+    // step that is not a multiple of the preview's is rounded up to one.
+    int pixel_step = 8;
     double max_range_m = 4.0;  // farther points are left out
   } cloud;
 

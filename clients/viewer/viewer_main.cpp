@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
   node_options.dds_profile = config.dds.profile;
   node_options.domain = config.dds.domain;
   node_options.keyframe_history = config.dds.keyframe_history;
+  node_options.batch_period = std::chrono::milliseconds(config.dds.batch_ms);
   auto node = rgbd::viewer::ViewerNode::create(node_options, model);
   if (!node) {
     std::fprintf(stderr, "slam_viewer: DDS: %s\n", node.error().c_str());

@@ -1,11 +1,13 @@
 #include "clients/viewer/viewer_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
 #include <nlohmann/json.hpp>
 
 #include "common/codecs/encoded_frame.hpp"
+#include "common/keyframe_preview.hpp"
 
 namespace rgbd::viewer {
 
@@ -127,32 +129,53 @@ void ViewerModel::on_pose(const PoseRecord& pose) {
 Status ViewerModel::on_keyframe(const KeyframeRecord& keyframe) {
   codec::DecodeFailure failure = codec::DecodeFailure::kNone;
   auto frame = codec::decode_frame(keyframe.frame, &failure);
-  if (!frame) {
+  Result<KeyframePreviewRecord> preview =
+      frame ? make_keyframe_preview(*frame, keyframe.frame.camera, std::max(1, options_.pixel_step))
+            : Result<KeyframePreviewRecord>::failure(frame.error());
+  if (!preview) {
     std::lock_guard<std::mutex> lock(mutex_);
     ++counters_.keyframes_refused;
-    return Status::failure("keyframe " + std::to_string(keyframe.id) + ": " + frame.error());
+    return Status::failure("keyframe " + std::to_string(keyframe.id) + ": " + preview.error());
   }
-  const CameraIntrinsics& camera = keyframe.frame.camera;
+  preview->id = keyframe.id;
+  preview->T_world_cam = keyframe.T_world_cam;
+  add_cloud(*preview, 1);
+  return Status::success();
+}
+
+Status ViewerModel::on_keyframe_preview(const KeyframePreviewRecord& preview) {
+  if (Status s = check_keyframe_preview(preview); !s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++counters_.keyframes_refused;
+    return Status::failure("keyframe " + std::to_string(preview.id) + ": " + s.error());
+  }
   const int step = std::max(1, options_.pixel_step);
+  add_cloud(preview, std::max(1, (step + preview.step - 1) / preview.step));
+  return Status::success();
+}
+
+void ViewerModel::add_cloud(const KeyframePreviewRecord& preview, int take) {
+  const CameraIntrinsics& camera = preview.camera;
   const double metres_per_unit = 1.0 / camera.depth_units_per_metre;
+  const int columns = (preview.width + take - 1) / take;
+  const int rows = (preview.height + take - 1) / take;
   std::vector<float> xyz;
   std::vector<uint8_t> rgb;
-  const size_t capacity =
-      static_cast<size_t>((camera.width / step + 1) * (camera.height / step + 1));
-  xyz.reserve(3 * capacity);
-  rgb.reserve(3 * capacity);
-  for (int v = 0; v < frame->depth.rows; v += step) {
-    const uint16_t* depth_row = frame->depth.ptr<uint16_t>(v);
-    const cv::Vec3b* color_row = frame->color.ptr<cv::Vec3b>(v);
-    for (int u = 0; u < frame->depth.cols; u += step) {
-      if (depth_row[u] == 0) continue;
-      const double z = depth_row[u] * metres_per_unit;
+  xyz.reserve(3 * static_cast<size_t>(columns) * static_cast<size_t>(rows));
+  rgb.reserve(3 * static_cast<size_t>(columns) * static_cast<size_t>(rows));
+  for (int j = 0; j < preview.height; j += take) {
+    const size_t row = static_cast<size_t>(j) * static_cast<size_t>(preview.width);
+    const double v = static_cast<double>(j) * preview.step;
+    for (int i = 0; i < preview.width; i += take) {
+      const size_t k = row + static_cast<size_t>(i);
+      const uint16_t d = preview.depth[k];
+      if (d == 0) continue;
+      const double z = d * metres_per_unit;
       if (z > options_.max_range_m) continue;
-      const Eigen::Vector3d p = camera.backproject(u, v, z);
+      const Eigen::Vector3d p = camera.backproject(static_cast<double>(i) * preview.step, v, z);
       xyz.insert(xyz.end(),
                  {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-      const cv::Vec3b bgr = color_row[u];
-      rgb.insert(rgb.end(), {bgr[2], bgr[1], bgr[0]});
+      rgb.insert(rgb.end(), {preview.rgb[3 * k], preview.rgb[3 * k + 1], preview.rgb[3 * k + 2]});
     }
   }
   const uint32_t n = static_cast<uint32_t>(xyz.size() / 3);
@@ -160,20 +183,19 @@ Status ViewerModel::on_keyframe(const KeyframeRecord& keyframe) {
   bytes.reserve(44 + 15 * size_t{n});
   put<uint32_t>(bytes, kKindCloud);
   put<uint32_t>(bytes, n);
-  put<double>(bytes, static_cast<double>(keyframe.id));
-  for (float f : pose_floats(keyframe.T_world_cam)) put<float>(bytes, f);
+  put<double>(bytes, static_cast<double>(preview.id));
+  for (float f : pose_floats(preview.T_world_cam)) put<float>(bytes, f);
   bytes.append(reinterpret_cast<const char*>(xyz.data()), xyz.size() * sizeof(float));
   bytes.append(reinterpret_cast<const char*>(rgb.data()), rgb.size());
 
   std::lock_guard<std::mutex> lock(mutex_);
   auto message = make_message(++seq_, true, std::move(bytes));
-  auto [it, inserted] = clouds_.insert_or_assign(keyframe.id, message);
+  auto [it, inserted] = clouds_.insert_or_assign(preview.id, message);
   (void)it;
   if (inserted) ++counters_.keyframes;
   counters_.cloud_points += n;
   ++counters_.messages;
   if (sink_) sink_(message);
-  return Status::success();
 }
 
 std::string ViewerModel::graph_json_locked() const {

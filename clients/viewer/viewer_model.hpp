@@ -76,8 +76,14 @@ class ViewerModel {
   ViewerModel(std::string name, const CloudOptions& options, Sink sink);
 
   void on_pose(const PoseRecord& pose);
-  // Decodes the agent's frame into a subsampled coloured cloud; the reason
-  // when it cannot (counted, the model is unchanged).
+  // The keyframe's cloud from the SLAM server's preview (no decoding): every
+  // k-th preview pixel, k = pixel_step / preview.step rounded up, so the
+  // cloud is the one on_keyframe makes when pixel_step is a multiple of the
+  // preview's step. The reason when the preview is unusable (counted as
+  // refused, the model is unchanged).
+  Status on_keyframe_preview(const KeyframePreviewRecord& preview);
+  // The same from the agent's frame, decoded here (a few ms per keyframe);
+  // the reason when it cannot be decoded (counted, the model is unchanged).
   Status on_keyframe(const KeyframeRecord& keyframe);
   void on_graph(const GraphRecord& graph);
   // Applies an update to the voxel mirror; refused or out-of-order updates
@@ -103,6 +109,8 @@ class ViewerModel {
     TrackingState state;
   };
   void emit(bool binary, std::string bytes);
+  // Makes the cloud message of every `take`-th pixel of `preview` and emits it.
+  void add_cloud(const KeyframePreviewRecord& preview, int take);
   std::string counters_json_locked(const BrowserCounters& browsers, double uptime_s) const;
   std::string graph_json_locked() const;
 

@@ -1,7 +1,9 @@
 #include "clients/viewer/viewer_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <mutex>
+#include <thread>
 
 #include "common/dds/frame_messages.hpp"
 #include "common/dds/map_messages.hpp"
@@ -23,22 +25,27 @@ using Clock = std::chrono::steady_clock;
 // The map server keeps 32 updates (two snapshot periods); a deeper reader
 // history costs nothing while the viewer keeps up.
 constexpr int32_t kMapUpdateHistory = 64;
-// Poses are best-effort at 30 Hz; the queue only absorbs a keyframe decode.
+// Poses are best-effort at up to ~100 Hz; the queue holds a few batch
+// periods (a pose pushed out is counted as lost).
 constexpr size_t kPoseQueue = 64;
+constexpr auto kTickPeriod = std::chrono::milliseconds(100);
 }  // namespace
 
 struct ViewerNode::Impl {
   using PoseSub = dds::Subscriber<rgbd_msg::TrackedPosePubSubType>;
-  using KeyframeSub = dds::Subscriber<rgbd_msg::KeyframePubSubType>;
+  using PreviewSub = dds::Subscriber<rgbd_msg::KeyframePreviewPubSubType>;
   using GraphSub = dds::Subscriber<rgbd_msg::OptimizedGraphPubSubType>;
   using UpdateSub = dds::Subscriber<rgbd_msg::MapUpdatePubSubType>;
   using StatusSub = dds::Subscriber<rgbd_msg::ProcessStatusPubSubType>;
 
   ViewerModel* model = nullptr;
+  std::chrono::milliseconds batch_period{40};
   std::shared_ptr<spdlog::logger> log = get_logger("viewer.dds");
+  // Before the subscriptions: it outlives every listener that raises it.
+  dds::SampleSignal arrived;
   std::unique_ptr<dds::Participant> participant;
   std::unique_ptr<PoseSub> poses;
-  std::unique_ptr<KeyframeSub> keyframes;
+  std::unique_ptr<PreviewSub> previews;
   std::unique_ptr<GraphSub> graphs;
   std::unique_ptr<UpdateSub> updates;
   std::vector<std::unique_ptr<StatusSub>> statuses;
@@ -52,47 +59,41 @@ struct ViewerNode::Impl {
     ++counters.refused;
   }
 
+  // Takes every queued sample of `sub`; how many.
   template <typename Sub, typename Handle>
-  bool drain(Sub& sub, std::chrono::milliseconds wait, Handle handle) {
-    bool got = false;
-    while (auto sample = sub.take(got ? 0ms : wait)) {
+  size_t drain(Sub& sub, Handle handle) {
+    size_t n = 0;
+    while (auto sample = sub.take(std::chrono::milliseconds(0))) {
       handle(*sample);
-      got = true;
+      ++n;
     }
-    return got;
+    return n;
   }
 
-  // One pass over every topic; the pose topic waits up to `wait`. True if
-  // anything came.
-  bool pump(std::chrono::milliseconds wait) {
-    bool got = drain(*poses, wait, [&](const rgbd_msg::TrackedPose& msg) {
+  // One batch: everything every subscription holds; how many samples.
+  size_t pump() {
+    size_t got = drain(*poses, [&](const rgbd_msg::TrackedPose& msg) {
       auto record = dds::from_msg(msg);
       if (!record) return refuse("pose", record.error());
       model->on_pose(*record);
       std::lock_guard<std::mutex> lock(mutex);
       ++counters.poses;
     });
-    // One keyframe per pass: decoding one costs a few ms, poses go first.
-    if (auto msg = keyframes->take(0ms)) {
-      got = true;
-      auto record = dds::from_msg(*msg);
-      if (!record) {
-        refuse("keyframe", record.error());
-      } else if (Status s = model->on_keyframe(*record); !s) {
-        refuse("keyframe", s.error());
-      } else {
-        std::lock_guard<std::mutex> lock(mutex);
-        ++counters.keyframes;
-      }
-    }
-    got |= drain(*graphs, 0ms, [&](const rgbd_msg::OptimizedGraph& msg) {
+    got += drain(*previews, [&](const rgbd_msg::KeyframePreview& msg) {
+      auto record = dds::from_msg(msg);
+      if (!record) return refuse("keyframe preview", record.error());
+      if (Status s = model->on_keyframe_preview(*record); !s) return refuse("keyframe", s.error());
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.keyframes;
+    });
+    got += drain(*graphs, [&](const rgbd_msg::OptimizedGraph& msg) {
       auto record = dds::from_msg(msg);
       if (!record) return refuse("graph", record.error());
       model->on_graph(*record);
       std::lock_guard<std::mutex> lock(mutex);
       ++counters.graphs;
     });
-    got |= drain(*updates, 0ms, [&](const rgbd_msg::MapUpdate& msg) {
+    got += drain(*updates, [&](const rgbd_msg::MapUpdate& msg) {
       auto record = dds::from_msg(msg);
       if (!record) return refuse("map update", record.error());
       if (Status s = model->on_map_update(*record); !s) log->warn("{}", s.error());
@@ -100,11 +101,15 @@ struct ViewerNode::Impl {
       ++counters.map_updates;
     });
     for (auto& sub : statuses) {
-      got |= drain(*sub, 0ms, [&](const rgbd_msg::ProcessStatus& msg) {
+      got += drain(*sub, [&](const rgbd_msg::ProcessStatus& msg) {
         model->on_status(dds::from_msg(msg));
         std::lock_guard<std::mutex> lock(mutex);
         ++counters.statuses;
       });
+    }
+    if (got > 0) {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++counters.batches;
     }
     return got;
   }
@@ -117,9 +122,11 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
                                                        ViewerModel& model) {
   using R = Result<std::unique_ptr<ViewerNode>>;
   if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
+  if (options.batch_period.count() < 1) return R::failure("batch_period must be >= 1 ms");
   std::unique_ptr<ViewerNode> node(new ViewerNode());
   Impl& n = *node->impl_;
   n.model = &model;
+  n.batch_period = options.batch_period;
   auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
   if (!participant) return R::failure(participant.error());
   n.participant = std::move(participant.value());
@@ -128,10 +135,10 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
   auto poses = Impl::PoseSub::create(p, dds::kTopicPose, dds::TopicQos::live(8), kPoseQueue);
   if (!poses) return R::failure("poses: " + poses.error());
   n.poses = std::move(poses.value());
-  auto keyframes = Impl::KeyframeSub::create(p, dds::kTopicKeyframes,
-                                             dds::TopicQos::latched(options.keyframe_history));
-  if (!keyframes) return R::failure("keyframes: " + keyframes.error());
-  n.keyframes = std::move(keyframes.value());
+  auto previews = Impl::PreviewSub::create(p, dds::kTopicKeyframePreviews,
+                                           dds::TopicQos::latched(options.keyframe_history));
+  if (!previews) return R::failure("keyframe previews: " + previews.error());
+  n.previews = std::move(previews.value());
   auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
   if (!graphs) return R::failure("graph: " + graphs.error());
   n.graphs = std::move(graphs.value());
@@ -144,19 +151,45 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
     if (!sub) return R::failure(std::string(topic) + ": " + sub.error());
     n.statuses.push_back(std::move(sub.value()));
   }
-  n.log->info("on DDS domain {} (profile {})", options.domain, options.dds_profile);
+  // Samples may already be queued (a transient-local history): attach()
+  // raises the signal for those.
+  n.poses->attach(&n.arrived);
+  n.previews->attach(&n.arrived);
+  n.graphs->attach(&n.arrived);
+  n.updates->attach(&n.arrived);
+  for (auto& sub : n.statuses) sub->attach(&n.arrived);
+  n.log->info("on DDS domain {} (profile {}), batches of {} ms", options.domain,
+              options.dds_profile, options.batch_period.count());
   return R(std::move(node));
 }
 
 void ViewerNode::run(const std::atomic<bool>& stop, const std::function<void()>& tick) {
+  Impl& n = *impl_;
   auto last_tick = Clock::now();
-  bool busy = false;
+  auto last_batch = Clock::now() - n.batch_period;
+  // While samples come faster than one per period: sleep out the period,
+  // then take the batch (one wake-up per period). Else sleep until one
+  // arrives (or the tick) and take it at once, or at the end of the period
+  // if the last batch was less than a period ago.
+  bool streaming = false;
   while (!stop) {
-    // Wait for poses only when idle, so a late viewer takes a long keyframe
-    // history at decoding speed.
-    busy = impl_->pump(busy ? 0ms : 10ms);
-    if (Clock::now() - last_tick >= 100ms) {
-      last_tick = Clock::now();
+    const auto next_tick = last_tick + kTickPeriod;
+    const auto next_batch = last_batch + n.batch_period;
+    bool early = false;
+    if (streaming) {
+      std::this_thread::sleep_until(std::min(next_batch, next_tick));
+      n.arrived.lower();
+    } else if (n.arrived.wait_until(next_tick) && Clock::now() < next_batch) {
+      early = true;
+      std::this_thread::sleep_until(next_batch);
+      n.arrived.lower();
+    }
+    // Lowered before taking: what arrives meanwhile raises it for the next batch.
+    last_batch = Clock::now();
+    const size_t got = n.pump();
+    streaming = got > 1 || (got == 1 && (early || streaming));
+    if (last_batch >= next_tick) {
+      last_tick = last_batch;
       if (tick) tick();
     }
   }

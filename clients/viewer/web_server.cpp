@@ -4,6 +4,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 #include <utility>
@@ -80,6 +81,11 @@ struct WebServerState {
   std::atomic<uint64_t> sessions_open{0}, sessions_total{0}, resyncs{0}, messages_sent{0},
       bytes_sent{0}, http_requests{0}, http_refused{0};
   uint16_t bound_port = 0;
+
+  // Live messages broadcast() queued for the I/O thread, in seq order; one
+  // post wakes it for all of them (a batch of the node is one wake-up).
+  std::mutex pending_mutex;
+  std::vector<WireMessagePtr> pending;
 
   // I/O thread only.
   std::vector<std::weak_ptr<WsSession>> sessions;
@@ -383,7 +389,20 @@ Result<std::unique_ptr<WebServer>> WebServer::start(const WebServerOptions& opti
 }
 
 void WebServer::broadcast(const WireMessagePtr& message) {
-  net::post(*impl_->io, [impl = impl_.get(), message] { impl->deliver(message); });
+  WebServerState* impl = impl_.get();
+  {
+    std::lock_guard<std::mutex> lock(impl->pending_mutex);
+    impl->pending.push_back(message);
+    if (impl->pending.size() > 1) return;  // a post is on its way and takes this one too
+  }
+  net::post(*impl->io, [impl] {
+    std::vector<WireMessagePtr> batch;
+    {
+      std::lock_guard<std::mutex> lock(impl->pending_mutex);
+      batch.swap(impl->pending);
+    }
+    for (const WireMessagePtr& m : batch) impl->deliver(m);
+  });
 }
 
 uint16_t WebServer::port() const {

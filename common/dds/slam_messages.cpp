@@ -4,6 +4,7 @@
 #include <string>
 
 #include "common/dds/frame_messages.hpp"
+#include "common/keyframe_preview.hpp"
 
 namespace rgbd {
 
@@ -140,6 +141,44 @@ Result<KeyframeRecord> from_msg(const rgbd_msg::Keyframe& msg) {
   record.frame.color = msg.color();
   record.frame.depth_codec = *depth_codec;
   record.frame.depth = msg.depth();
+  return record;
+}
+
+rgbd_msg::KeyframePreview to_msg(const KeyframePreviewRecord& preview) {
+  rgbd_msg::KeyframePreview msg;
+  msg.id(preview.id);
+  msg.frame_seq(preview.frame_seq);
+  msg.stamp_ns(preview.stamp_ns);
+  msg.pose(to_msg(preview.T_world_cam));
+  msg.intrinsics(to_msg(preview.camera));
+  msg.step(static_cast<uint32_t>(preview.step));
+  msg.width(static_cast<uint32_t>(preview.width));
+  msg.height(static_cast<uint32_t>(preview.height));
+  msg.depth(preview.depth);
+  msg.rgb(preview.rgb);
+  return msg;
+}
+
+Result<KeyframePreviewRecord> from_msg(const rgbd_msg::KeyframePreview& msg) {
+  using R = Result<KeyframePreviewRecord>;
+  auto pose = from_msg(msg.pose());
+  if (!pose) return R::failure(pose.error());
+  if (msg.step() > static_cast<uint32_t>(kMaxPreviewSide) ||
+      msg.width() > static_cast<uint32_t>(kMaxPreviewSide) ||
+      msg.height() > static_cast<uint32_t>(kMaxPreviewSide))
+    return R::failure("preview: step or size out of range");
+  KeyframePreviewRecord record;
+  record.id = msg.id();
+  record.frame_seq = msg.frame_seq();
+  record.stamp_ns = msg.stamp_ns();
+  record.T_world_cam = *pose;
+  record.camera = from_msg(msg.intrinsics());
+  record.step = static_cast<int>(msg.step());
+  record.width = static_cast<int>(msg.width());
+  record.height = static_cast<int>(msg.height());
+  record.depth = msg.depth();
+  record.rgb = msg.rgb();
+  if (Status s = check_keyframe_preview(record); !s) return R::failure(s.error());
   return record;
 }
 

@@ -19,6 +19,45 @@
 
 namespace rgbd::dds {
 
+// Wakes one consumer thread that reads several subscribers: every
+// subscriber attached to it raises it on each sample it queues. The consumer
+// waits for the signal, then takes everything from every subscriber: one
+// wake-up per batch instead of one per sample and topic. No DDS.
+class SampleSignal {
+ public:
+  // Listener threads (and attach()).
+  void raise() {
+    {
+      MutexLock lock(mutex_);
+      if (raised_) return;  // the consumer has not looked yet: no second wake-up
+      raised_ = true;
+    }
+    ready_.notify_one();
+  }
+  // True once raised since the last call (and lowers it), false at the
+  // deadline. One consumer thread.
+  bool wait_until(std::chrono::steady_clock::time_point deadline) {
+    MutexLock lock(mutex_);
+    while (!raised_)
+      if (ready_.wait_until(mutex_, deadline) == std::cv_status::timeout) break;
+    const bool raised = raised_;
+    raised_ = false;
+    return raised;
+  }
+  // Whether it was raised since the last call, lowering it; never waits.
+  bool lower() {
+    MutexLock lock(mutex_);
+    const bool raised = raised_;
+    raised_ = false;
+    return raised;
+  }
+
+ private:
+  Mutex mutex_;
+  ConditionVariable ready_;
+  bool raised_ GUARDED_BY(mutex_) = false;
+};
+
 struct SubscriberCounters {
   uint64_t received = 0;  // valid samples taken from DDS
   uint64_t dropped = 0;   // kLive only: taken but pushed out of a full queue
@@ -62,19 +101,34 @@ class Subscriber {
   Subscriber(const Subscriber&) = delete;
   Subscriber& operator=(const Subscriber&) = delete;
 
-  // The next sample, waiting up to `timeout`; nullopt on timeout or after
-  // close(). Consumer thread (any one thread at a time is simplest; several
-  // are safe).
+  // The next sample, waiting up to `timeout` (0: never waits, no system
+  // call when none is queued); nullopt on timeout or after close(). Consumer
+  // thread (any one thread at a time is simplest; several are safe).
   std::optional<Sample> take(std::chrono::milliseconds timeout) {
     {
       MutexLock lock(mutex_);
-      const auto deadline = std::chrono::steady_clock::now() + timeout;
-      while (available_ == 0 && !closed_)
-        if (ready_.wait_until(mutex_, deadline) == std::cv_status::timeout) break;
+      if (available_ == 0 && timeout.count() > 0) {
+        const auto deadline = std::chrono::steady_clock::now() + timeout;
+        while (available_ == 0 && !closed_)
+          if (ready_.wait_until(mutex_, deadline) == std::cv_status::timeout) break;
+      }
       if (available_ == 0) return std::nullopt;
       --available_;
     }
     return queue_.pop();  // never blocks: one is reserved
+  }
+
+  // From now on every queued sample also raises `signal` (which must outlive
+  // this subscriber, or be detached with nullptr first); raises it at once
+  // when samples are already waiting. Consumer thread.
+  void attach(SampleSignal* signal) {
+    signal_.store(signal);
+    bool waiting = false;
+    {
+      MutexLock lock(mutex_);
+      waiting = available_ > 0;
+    }
+    if (signal != nullptr && waiting) signal->raise();
   }
 
   // Wakes take() for good; later samples are discarded. Any thread.
@@ -144,6 +198,7 @@ class Subscriber {
       ++available_;
     }
     ready_.notify_one();
+    if (SampleSignal* signal = signal_.load()) signal->raise();
   }
 
   const bool live_;
@@ -153,6 +208,7 @@ class Subscriber {
   size_t available_ GUARDED_BY(mutex_) = 0;  // queued samples no take() has claimed
   bool closed_ GUARDED_BY(mutex_) = false;
   std::atomic<uint64_t> dropped_{0};
+  std::atomic<SampleSignal*> signal_{nullptr};
   std::unique_ptr<detail::ReaderCore> core_;  // last: destroyed first
 };
 

@@ -17,6 +17,9 @@ inline constexpr const char* kTopicMapRequest = "map/request";          // MapRe
 inline constexpr const char* kTopicMapReply = "map/reply";              // MapReply
 inline constexpr const char* kTopicMapUpdates = "map/updates";          // MapUpdate
 
+// KeyframePreview: each keyframe's depth and colour at a reduced scale, for viewers.
+inline constexpr const char* kTopicKeyframePreviews = "slam/keyframe_previews";
+
 // Participant profile names in deploy/dds/*.xml.
 inline constexpr const char* kProfileOneHost = "rgbd_one_host";  // one_host.xml
 inline constexpr const char* kProfileLan = "rgbd_lan";           // lan.xml

@@ -14,9 +14,11 @@ dds:
   profile: rgbd_one_host
   domain: 0
   keyframe_history: 4096       # as the SLAM server keeps
+  batch_ms: 40                 # takes what DDS delivered at most this often: one wake-up per batch
 
-cloud:                         # keyframe depth -> the clouds browsers draw
-  pixel_step: 8                # every n-th pixel of every n-th row (80x60 points at VGA)
+cloud:                         # keyframe depth -> the clouds browsers draw (from slam/keyframe_previews)
+  pixel_step: 8                # every n-th pixel of every n-th row (80x60 points at VGA); a multiple of
+                               # the SLAM server's --preview-step (4), else rounded up to one
   max_range_m: 4
 
 browsers:

@@ -12,6 +12,7 @@
 #include "common/dds/slam_messages.hpp"
 #include "common/dds/subscriber.hpp"
 #include "common/dds/topics.hpp"
+#include "common/keyframe_preview.hpp"
 #include "common/logging.hpp"
 #include "common/timing.hpp"
 #include "rgbd_msg/rgbd_framePubSubTypes.h"
@@ -63,6 +64,7 @@ struct SlamNode::Impl {
   using EndSub = dds::Subscriber<rgbd_msg::EndOfStreamPubSubType>;
   using PosePub = dds::Publisher<rgbd_msg::TrackedPosePubSubType>;
   using KeyframePub = dds::Publisher<rgbd_msg::KeyframePubSubType>;
+  using PreviewPub = dds::Publisher<rgbd_msg::KeyframePreviewPubSubType>;
   using GraphPub = dds::Publisher<rgbd_msg::OptimizedGraphPubSubType>;
   using AckPub = dds::Publisher<rgbd_msg::FrameAckPubSubType>;
   using StatusPub = dds::Publisher<rgbd_msg::ProcessStatusPubSubType>;
@@ -76,6 +78,7 @@ struct SlamNode::Impl {
   std::unique_ptr<EndSub> end_of_stream;
   std::unique_ptr<PosePub> poses;
   std::unique_ptr<KeyframePub> keyframes;
+  std::unique_ptr<PreviewPub> previews;
   std::unique_ptr<GraphPub> graph;
   std::unique_ptr<AckPub> acks;
   std::unique_ptr<StatusPub> status;
@@ -111,6 +114,8 @@ Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& option
                                                    const SlamConfig& config) {
   using R = Result<std::unique_ptr<SlamNode>>;
   if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
+  if (options.preview_step < 1 || options.preview_step > 64)
+    return R::failure("preview_step must be in 1..64");
   if (!(options.status_period_s > 0.0)) return R::failure("status_period_s must be > 0");
   std::unique_ptr<SlamNode> node(new SlamNode());
   Impl& n = *node->impl_;
@@ -140,6 +145,10 @@ Result<std::unique_ptr<SlamNode>> SlamNode::create(const SlamNodeOptions& option
       take_or_fail(Impl::KeyframePub::create(p, dds::kTopicKeyframes,
                                              dds::TopicQos::latched(options.keyframe_history)),
                    "keyframes", &error);
+  n.previews =
+      take_or_fail(Impl::PreviewPub::create(p, dds::kTopicKeyframePreviews,
+                                            dds::TopicQos::latched(options.keyframe_history)),
+                   "keyframe previews", &error);
   n.graph = take_or_fail(Impl::GraphPub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1)),
                          "graph", &error);
   n.acks = take_or_fail(Impl::AckPub::create(p, dds::kTopicFrameAck, dds::TopicQos::status()),
@@ -243,6 +252,19 @@ void SlamNode::Impl::handle(rgbd_msg::RgbdFrame&& msg) {
     log->warn("pose {}: {}", seq, s.error());
   }
   if (result.is_keyframe) {
+    // The preview first: it needs the decoded frame, the keyframe takes the bytes.
+    auto preview = make_keyframe_preview(*frame, encoded->camera, options.preview_step);
+    if (preview) {
+      preview->id = static_cast<int64_t>(result.reference_keyframe);
+      preview->T_world_cam = map_frame.T_map_camera(result.T_world_cam);
+      if (Status s = previews->publish(dds::to_msg(*preview)); s) {
+        ++counters.previews_published;
+      } else {
+        log->warn("keyframe preview {}: {}", preview->id, s.error());
+      }
+    } else {
+      log->warn("keyframe preview {}: {}", result.reference_keyframe, preview.error());
+    }
     KeyframeRecord keyframe;
     keyframe.id = static_cast<int64_t>(result.reference_keyframe);
     keyframe.T_world_cam = map_frame.T_map_camera(result.T_world_cam);
@@ -420,6 +442,8 @@ Status SlamNode::run(const std::atomic<bool>& stop) {
   // Late readers of keyframes and graph must get everything before we leave.
   if (Status s = n.keyframes->wait_for_acknowledgments(5s); !s)
     n.log->warn("keyframes not acknowledged by every reader: {}", s.error());
+  if (Status s = n.previews->wait_for_acknowledgments(2s); !s)
+    n.log->warn("keyframe previews not acknowledged by every reader: {}", s.error());
   if (Status s = n.graph->wait_for_acknowledgments(5s); !s)
     n.log->warn("graph not acknowledged by every reader: {}", s.error());
   if (Status s = n.status->wait_for_acknowledgments(2s); !s)

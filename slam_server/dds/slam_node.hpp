@@ -28,6 +28,11 @@ struct SlamNodeOptions {
   // Transient-local history of slam/keyframes: a late map server or viewer
   // gets this many keyframes (each ~200 KB of compressed frame).
   int32_t keyframe_history = 4096;
+  // slam/keyframe_previews (the same history): every n-th pixel of every
+  // n-th row of each keyframe, depth and colour, so that viewers draw clouds
+  // without decoding frames (160x120 pixels, 96 KB, at VGA and 4). A viewer
+  // takes every k-th of these pixels, so its cloud step is a multiple of it.
+  int preview_step = 4;
   double status_period_s = 1.0;
   // After rgbd/end_of_stream: how long to wait for frames still missing.
   double end_grace_s = 3.0;
@@ -47,6 +52,7 @@ struct SlamNodeCounters {
   uint64_t received = 0;  // samples taken from rgbd/frames
   uint64_t poses_published = 0;
   uint64_t keyframes_published = 0;
+  uint64_t previews_published = 0;
   uint64_t graphs_published = 0;
   uint64_t missing = 0;          // sequence gaps: frames the agent sent that never came
   uint64_t dropped = 0;          // live QoS: taken but pushed out of the queue by newer ones
@@ -56,7 +62,8 @@ struct SlamNodeCounters {
 
 // The SLAM server on DDS: subscribes to rgbd/frames (and rgbd/end_of_stream),
 // checks and decodes each frame (FrameIntake), runs SlamPipeline, and
-// publishes slam/pose for every frame, slam/keyframes, slam/graph after each
+// publishes slam/pose for every frame, slam/keyframes with
+// slam/keyframe_previews, slam/graph after each
 // back-end solve, rgbd/frame_ack for the replaying agent's flow control, and
 // slam/status with the counters. DDS stays inside the .cpp.
 class SlamNode {

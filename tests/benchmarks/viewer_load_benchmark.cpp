@@ -5,11 +5,14 @@
 // throughput), slam_server --dds, map_server, and N slam_viewer processes,
 // each with one WebSocket client reading every message as a browser does.
 // Reports frames/s (median of the repetitions) and the ratio to 0 viewers,
-// plus what the viewers cost and received.
+// the CPU of one viewer per SLAM frame (all viewers' CPU over the run, from
+// the agent's start until the last map update reached them, divided by the
+// frames and the viewers), the SLAM server's CPU per frame, and what the
+// viewers received.
 // --pace recorded instead sends at the camera's 30 Hz: then the figure says
 // whether the SLAM still keeps real time with the viewers attached.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
-//                              [--pace reliable|recorded]
+//                              [--pace reliable|recorded] [--domain-base 190]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -45,6 +48,8 @@ using rgbd::bench::median;
 struct RunResult {
   double fps = 0.0;
   double viewer_cpu_ms_per_frame = 0.0;  // all viewers together
+  double server_cpu_ms_per_frame = 0.0;  // slam_server
+  double client_cpu_ms_per_frame = 0.0;  // this process: the WebSocket clients
   uint64_t browser_messages = 0;         // all WebSocket clients together
   uint64_t browser_bytes = 0;
   uint64_t min_viewer_poses = 0;  // the viewer that received the fewest poses
@@ -53,9 +58,9 @@ struct RunResult {
 };
 
 RunResult run_once(int viewers, const std::string& recording, int frames, const std::string& pace,
-                   const fs::path& dir, int run_id) {
+                   const fs::path& dir, int run_id, int domain_base) {
   RunResult r;
-  const std::string domain = std::to_string(190 + run_id % 10);
+  const std::string domain = std::to_string(domain_base + run_id % 10);
   const std::string tag = std::to_string(run_id);
   ChildProcess mapper({kBin + "/map_server", "--domain", domain, "--dds-xml", kXml},
                       (dir / ("map_" + tag + ".log")).string());
@@ -94,12 +99,16 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
   }
   std::vector<double> cpu_before;
   for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
+  const double server_cpu_before = cpu_seconds(server.pid());
+  const double client_cpu_before = cpu_seconds(::getpid());
+  double server_cpu = 0.0;
 
   ChildProcess agent(
       {kBin + "/sensor_agent", "--source", "recording:" + recording, "--pace", pace, "--qos",
        "replay", "--max-frames", std::to_string(frames), "--domain", domain, "--dds-xml", kXml},
       (dir / ("agent_" + tag + ".log")).string());
   const int agent_rc = agent.wait(300s);
+  server_cpu = cpu_seconds(server.pid()) - server_cpu_before;  // before its final solve and exit
   const int server_rc = server.wait(120s);
   r.fps = rgbd::bench::value_after(agent.output(), "fps");
   std::this_thread::sleep_for(1500ms);  // the last map update (0.5 s period) reaches the viewers
@@ -115,6 +124,9 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
     r.min_viewer_voxels = std::min<uint64_t>(r.min_viewer_voxels, state["voxels"].get<uint64_t>());
   }
   r.viewer_cpu_ms_per_frame = frames > 0 ? 1000.0 * viewer_cpu / frames : 0.0;
+  r.server_cpu_ms_per_frame = frames > 0 ? 1000.0 * server_cpu / frames : 0.0;
+  r.client_cpu_ms_per_frame =
+      frames > 0 ? 1000.0 * (cpu_seconds(::getpid()) - client_cpu_before) / frames : 0.0;
   stop = true;
   for (auto& t : browsers) t.join();
   r.browser_messages = messages;
@@ -140,6 +152,7 @@ int main(int argc, char** argv) {
   int repetitions = 3;
   int frames = 200;
   std::string pace = "reliable";
+  int domain_base = 190;
   CLI::App app{"SLAM throughput over DDS with 0 and with N slam_viewer processes attached"};
   app.add_option("--dataset", dataset, "TUM folder")->capture_default_str();
   app.add_option("--viewers", viewers, "viewer processes of the loaded runs")
@@ -148,6 +161,10 @@ int main(int argc, char** argv) {
   app.add_option("--frames", frames, "frames per run")->capture_default_str();
   app.add_option("--pace", pace, "agent pace: reliable (throughput) or recorded (30 Hz)")
       ->check(CLI::IsMember({"reliable", "recorded"}))
+      ->capture_default_str();
+  app.add_option("--domain-base", domain_base,
+                 "DDS domains of the runs: this and the next 9 (the recording uses the one before)")
+      ->check(CLI::Range(1, 222))
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (!fs::is_directory(dataset)) {
@@ -162,13 +179,14 @@ int main(int argc, char** argv) {
   // ~1 ms per frame (no PNG decoding) on the shared two cores.
   std::fprintf(stderr, "recording %d frames of %s ...\n", frames, dataset.c_str());
   {
-    ChildProcess server({kBin + "/slam_server", "--dds", "--domain", "189", "--dds-xml", kXml,
-                         "--trajectory", (dir / "warmup.txt").string()},
+    const std::string warmup_domain = std::to_string(domain_base - 1);
+    ChildProcess server({kBin + "/slam_server", "--dds", "--domain", warmup_domain, "--dds-xml",
+                         kXml, "--trajectory", (dir / "warmup.txt").string()},
                         (dir / "warmup_server.log").string());
-    ChildProcess agent(
-        {kBin + "/sensor_agent", "--source", "tum:" + dataset, "--pace", "reliable", "--max-frames",
-         std::to_string(frames), "--record", recording, "--domain", "189", "--dds-xml", kXml},
-        (dir / "warmup_agent.log").string());
+    ChildProcess agent({kBin + "/sensor_agent", "--source", "tum:" + dataset, "--pace", "reliable",
+                        "--max-frames", std::to_string(frames), "--record", recording, "--domain",
+                        warmup_domain, "--dds-xml", kXml},
+                       (dir / "warmup_agent.log").string());
     if (agent.wait(300s) != 0 || server.wait(120s) != 0) {
       std::fprintf(stderr, "recording failed:\n%s\n", agent.output().c_str());
       return 1;
@@ -176,33 +194,45 @@ int main(int argc, char** argv) {
   }
 
   std::vector<double> fps[2];
+  std::vector<double> viewer_cpu_each;  // ms per SLAM frame of one viewer, per loaded run
   RunResult last[2];
   int run_id = 0;
   for (int rep = 0; rep < repetitions; ++rep) {
     for (int c = 0; c < 2; ++c) {
       const int n = c == 0 ? 0 : viewers;
-      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++);
+      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++, domain_base);
       if (!r.ok) return 1;
-      std::fprintf(stderr, "  repetition %d, %d viewers: %.1f frames/s\n", rep + 1, n, r.fps);
+      std::fprintf(stderr,
+                   "  repetition %d, %d viewers: %.1f frames/s, %.3f viewer CPU ms per SLAM frame "
+                   "each, slam_server %.1f CPU ms/frame (load %.1f)\n",
+                   rep + 1, n, r.fps, n > 0 ? r.viewer_cpu_ms_per_frame / n : 0.0,
+                   r.server_cpu_ms_per_frame, rgbd::bench::load_average());
       fps[c].push_back(r.fps);
+      if (n > 0) viewer_cpu_each.push_back(r.viewer_cpu_ms_per_frame / n);
       last[c] = r;
     }
   }
   const double base = median(fps[0]), loaded = median(fps[1]);
   std::printf(
-      "viewers  frames/s (median of %d)  ratio  viewer CPU ms/frame (all)  "
-      "browser msgs  browser MB  min poses/viewer  min voxels/viewer\n",
+      "viewers  frames/s (median of %d)  ratio  viewer CPU ms/frame (all)  (each)  "
+      "slam_server CPU ms/frame  WS clients CPU ms/frame  browser msgs  browser MB  "
+      "min poses/viewer  min voxels/viewer\n",
       repetitions);
   for (int c = 0; c < 2; ++c) {
     const RunResult& r = last[c];
-    std::printf("%7d  %24.1f  %5.3f  %25.2f  %12llu  %10.1f  %16llu  %17llu\n",
-                c == 0 ? 0 : viewers, median(fps[c]), median(fps[c]) / base,
-                r.viewer_cpu_ms_per_frame, static_cast<unsigned long long>(r.browser_messages),
-                r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
-                static_cast<unsigned long long>(r.min_viewer_voxels));
+    const int n = c == 0 ? 0 : viewers;
+    std::printf(
+        "%7d  %24.1f  %5.3f  %25.2f  %6.3f  %24.2f  %23.2f  %12llu  %10.1f  %16llu  %17llu\n", n,
+        median(fps[c]), median(fps[c]) / base, r.viewer_cpu_ms_per_frame,
+        n > 0 ? r.viewer_cpu_ms_per_frame / n : 0.0, r.server_cpu_ms_per_frame,
+        r.client_cpu_ms_per_frame, static_cast<unsigned long long>(r.browser_messages),
+        r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
+        static_cast<unsigned long long>(r.min_viewer_voxels));
   }
   std::printf("throughput ratio with %d viewers (pace %s): %.3f\n", viewers, pace.c_str(),
               loaded / base);
+  std::printf("CPU of one viewer per SLAM frame (median of %d runs): %.3f ms\n", repetitions,
+              median(viewer_cpu_each));
   fs::remove_all(dir);
   return 0;
 }

@@ -6,6 +6,7 @@
 
 #include "clients/viewer/viewer_model.hpp"
 #include "common/codecs/encoded_frame.hpp"
+#include "common/keyframe_preview.hpp"
 #include "common/voxel_key.hpp"
 
 namespace rgbd::viewer {
@@ -124,6 +125,67 @@ TEST(ViewerModel, RefusesAnUndecodableKeyframeAndCountsIt) {
   const Status s = model.on_keyframe(k);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.error().find("keyframe 1"), std::string::npos) << s.error();
+  EXPECT_TRUE(rec.messages.empty());
+  EXPECT_EQ(model.counters().keyframes_refused, 1u);
+  EXPECT_EQ(model.counters().keyframes, 0u);
+}
+
+// The preview the SLAM server publishes for a keyframe: from the frame it
+// decoded, every `step`-th pixel.
+KeyframePreviewRecord preview_of(const KeyframeRecord& k, int step) {
+  auto frame = codec::decode_frame(k.frame);
+  EXPECT_TRUE(frame.ok()) << frame.error();
+  auto p = make_keyframe_preview(*frame, k.frame.camera, step);
+  EXPECT_TRUE(p.ok()) << p.error();
+  p->id = k.id;
+  p->T_world_cam = k.T_world_cam;
+  return *p;
+}
+
+TEST(ViewerModel, CloudFromThePreviewIsTheCloudFromTheDecodedFrame) {
+  const KeyframeRecord k = make_keyframe(3);
+  for (int pixel_step : {4, 8, 12}) {
+    SCOPED_TRACE("pixel_step " + std::to_string(pixel_step));
+    CloudOptions options;
+    options.pixel_step = pixel_step;
+    Recorder decoded, previewed;
+    ViewerModel from_frame("v", options, decoded.sink());
+    ViewerModel from_preview("v", options, previewed.sink());
+    ASSERT_TRUE(from_frame.on_keyframe(k).ok());
+    // The server's preview at step 4; the viewer takes every (pixel_step / 4)-th pixel.
+    ASSERT_TRUE(from_preview.on_keyframe_preview(preview_of(k, 4)).ok());
+    ASSERT_EQ(decoded.messages.size(), 1u);
+    ASSERT_EQ(previewed.messages.size(), 1u);
+    EXPECT_GT(read_at<uint32_t>(decoded.messages[0]->bytes, 4), 0u);
+    EXPECT_EQ(previewed.messages[0]->bytes, decoded.messages[0]->bytes);
+    EXPECT_EQ(from_preview.counters().keyframes, 1u);
+    EXPECT_EQ(from_preview.counters().cloud_points, from_frame.counters().cloud_points);
+  }
+}
+
+TEST(ViewerModel, AStepThatIsNoMultipleOfThePreviewsIsRoundedUp) {
+  const KeyframeRecord k = make_keyframe(3);
+  CloudOptions fine, rounded;
+  fine.pixel_step = 6;  // not a multiple of the preview's 4: every 2nd preview pixel, step 8
+  rounded.pixel_step = 8;
+  Recorder a, b;
+  ViewerModel model_a("v", fine, a.sink());
+  ViewerModel model_b("v", rounded, b.sink());
+  ASSERT_TRUE(model_a.on_keyframe_preview(preview_of(k, 4)).ok());
+  ASSERT_TRUE(model_b.on_keyframe(k).ok());
+  ASSERT_EQ(a.messages.size(), 1u);
+  ASSERT_EQ(b.messages.size(), 1u);
+  EXPECT_EQ(a.messages[0]->bytes, b.messages[0]->bytes);
+}
+
+TEST(ViewerModel, RefusesAnInconsistentPreviewAndCountsIt) {
+  Recorder rec;
+  ViewerModel model("v", {}, rec.sink());
+  KeyframePreviewRecord p = preview_of(make_keyframe(2), 4);
+  p.depth.pop_back();
+  const Status s = model.on_keyframe_preview(p);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.error().find("keyframe 2"), std::string::npos) << s.error();
   EXPECT_TRUE(rec.messages.empty());
   EXPECT_EQ(model.counters().keyframes_refused, 1u);
   EXPECT_EQ(model.counters().keyframes, 0u);

@@ -188,6 +188,60 @@ TEST_F(DdsTest, LateJoinerGetsKeyframeHistoryAndLatestStatus) {
   EXPECT_FALSE((*st_sub)->take(300ms).has_value());
 }
 
+// One consumer, several topics: every subscriber attached to a SampleSignal
+// raises it, so one wait covers them all; samples queued before attach()
+// raise it at once.
+TEST_F(DdsTest, OneSignalWakesTheConsumerOfSeveralSubscribers) {
+  auto a = participant();
+  auto b = participant();
+  ASSERT_TRUE(a && b);
+  auto status_pub = Publisher<rgbd_msg::ProcessStatusPubSubType>::create(*a, kTopicSlamStatus,
+                                                                         TopicQos::status());
+  auto graph_pub =
+      Publisher<rgbd_msg::OptimizedGraphPubSubType>::create(*a, kTopicGraph, TopicQos::latched(1));
+  ASSERT_TRUE(status_pub.ok() && graph_pub.ok());
+  rgbd_msg::ProcessStatus st;
+  st.process("slam_server");
+  st.frames_in(7);
+  ASSERT_TRUE((*status_pub)->publish(st).ok());  // before the reader exists: its history
+
+  auto status_sub = Subscriber<rgbd_msg::ProcessStatusPubSubType>::create(*b, kTopicSlamStatus,
+                                                                          TopicQos::status());
+  auto graph_sub =
+      Subscriber<rgbd_msg::OptimizedGraphPubSubType>::create(*b, kTopicGraph, TopicQos::latched(1));
+  ASSERT_TRUE(status_sub.ok() && graph_sub.ok());
+  ASSERT_TRUE((*status_sub)->wait_for_matched(1, 20s));
+  ASSERT_TRUE((*graph_sub)->wait_for_matched(1, 20s));
+  // The history arrives within the deadline; it is queued before attach().
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while ((*status_sub)->counters().received == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(10ms);
+  ASSERT_EQ((*status_sub)->counters().received, 1u) << "the status history never arrived";
+
+  SampleSignal signal;
+  EXPECT_FALSE(signal.lower());
+  (*status_sub)->attach(&signal);
+  (*graph_sub)->attach(&signal);
+  EXPECT_TRUE(signal.lower()) << "a queued sample did not raise the signal on attach";
+  EXPECT_FALSE(signal.wait_until(std::chrono::steady_clock::now() + 50ms));
+  auto s = (*status_sub)->take(0ms);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->frames_in(), 7u);
+  EXPECT_FALSE((*status_sub)->take(0ms).has_value());
+
+  // A sample on the other topic wakes the same wait.
+  rgbd_msg::OptimizedGraph g;
+  g.version(3);
+  ASSERT_TRUE((*graph_pub)->publish(g).ok());
+  EXPECT_TRUE(signal.wait_until(std::chrono::steady_clock::now() + 20s))
+      << "the graph sample did not raise the signal";
+  auto got = (*graph_sub)->take(0ms);
+  ASSERT_TRUE(got.has_value());
+  EXPECT_EQ(got->version(), 3u);
+  (*status_sub)->attach(nullptr);
+  (*graph_sub)->attach(nullptr);
+}
+
 TEST_F(DdsTest, BestEffortLiveDropsForSlowSubscriberAndCounts) {
   auto a = participant();
   auto b = participant();

@@ -8,6 +8,7 @@
 
 #include "common/dds/frame_messages.hpp"
 #include "common/dds/slam_messages.hpp"
+#include "common/keyframe_preview.hpp"
 
 namespace rgbd::dds {
 namespace {
@@ -181,6 +182,72 @@ TEST(WireMessages, PoseKeyframeAndGraphRoundTrip) {
   EXPECT_EQ(out->keyframes[1].keyframe_id, 1);
   EXPECT_EQ(out->keyframes[1].stamp_ns, 20);
   EXPECT_TRUE(out->keyframes[1].T_world_cam.isApprox(sample_pose(), 1e-12));
+}
+
+// A 10x7 frame at step 3: a 4x3 preview of pixels (0, 3, 6, 9) x (0, 3, 6).
+TEST(WireMessages, KeyframePreviewSamplesTheFrameAndRoundTrips) {
+  CameraIntrinsics camera;
+  camera.width = 10;
+  camera.height = 7;
+  RgbdFrame frame;
+  frame.sequence = 12;
+  frame.stamp_ns = 345;
+  frame.depth = cv::Mat(7, 10, CV_16UC1);
+  frame.color = cv::Mat(7, 10, CV_8UC3);
+  for (int v = 0; v < 7; ++v) {
+    for (int u = 0; u < 10; ++u) {
+      frame.depth.at<uint16_t>(v, u) = static_cast<uint16_t>(100 * v + u);
+      frame.color.at<cv::Vec3b>(v, u) = cv::Vec3b(static_cast<uint8_t>(u), static_cast<uint8_t>(v),
+                                                  static_cast<uint8_t>(u + v));  // BGR
+    }
+  }
+  auto made = make_keyframe_preview(frame, camera, 3);
+  ASSERT_TRUE(made.ok()) << made.error();
+  made->id = 5;
+  made->T_world_cam = sample_pose();
+  EXPECT_EQ(made->width, 4);
+  EXPECT_EQ(made->height, 3);
+  ASSERT_EQ(made->depth.size(), 12u);
+  EXPECT_EQ(made->depth[0], 0);
+  EXPECT_EQ(made->depth[3], 9);     // pixel (9, 0)
+  EXPECT_EQ(made->depth[5], 303);   // pixel (3, 3)
+  EXPECT_EQ(made->depth[11], 609);  // pixel (9, 6)
+  EXPECT_EQ(made->rgb[3 * 5], 6);   // R = u + v of pixel (3, 3)
+  EXPECT_EQ(made->rgb[3 * 5 + 1], 3);
+  EXPECT_EQ(made->rgb[3 * 5 + 2], 3);
+  EXPECT_EQ(made->frame_seq, 12u);
+
+  auto back = from_msg(to_msg(*made));
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(back->id, 5);
+  EXPECT_EQ(back->frame_seq, 12u);
+  EXPECT_EQ(back->stamp_ns, 345);
+  EXPECT_EQ(back->step, 3);
+  EXPECT_EQ(back->depth, made->depth);
+  EXPECT_EQ(back->rgb, made->rgb);
+  EXPECT_EQ(back->camera.width, 10);
+  EXPECT_TRUE(back->T_world_cam.isApprox(sample_pose(), 1e-12));
+
+  // Sizes that do not fit the camera, a bad step, missing pixels: refused.
+  rgbd_msg::KeyframePreview msg = to_msg(*made);
+  msg.width(5);
+  EXPECT_FALSE(from_msg(msg).ok());
+  msg = to_msg(*made);
+  msg.step(0);
+  EXPECT_FALSE(from_msg(msg).ok());
+  msg = to_msg(*made);
+  msg.depth().pop_back();
+  EXPECT_FALSE(from_msg(msg).ok());
+  msg = to_msg(*made);
+  msg.rgb().resize(5);
+  EXPECT_FALSE(from_msg(msg).ok());
+  msg = to_msg(*made);
+  msg.intrinsics().fx(0.0);
+  EXPECT_FALSE(from_msg(msg).ok());
+  // A frame that does not match the camera makes no preview.
+  camera.width = 11;
+  EXPECT_FALSE(make_keyframe_preview(frame, camera, 3).ok());
+  EXPECT_FALSE(make_keyframe_preview(frame, camera, 0).ok());
 }
 
 TEST(WireMessages, BrokenPosesAreRefused) {

@@ -13,6 +13,7 @@
 // whether the SLAM still keeps real time with the viewers attached.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
 //                              [--pace reliable|recorded] [--domain-base 190]
+//                              [--settle true|false] [--bin-dir DIR]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -39,7 +40,7 @@ using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using rgbd::test::ChildProcess;
 
-const std::string kBin = RGBD_BIN_DIR;
+std::string kBin = RGBD_BIN_DIR;  // --bin-dir: another build's executables (a baseline)
 const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
 
 using rgbd::bench::cpu_seconds;
@@ -50,6 +51,8 @@ struct RunResult {
   double viewer_cpu_ms_per_frame = 0.0;  // all viewers together
   double server_cpu_ms_per_frame = 0.0;  // slam_server
   double client_cpu_ms_per_frame = 0.0;  // this process: the WebSocket clients
+  double viewer_startup_cpu_ms = 0.0;    // one viewer (mean): from its start until it settled
+  double settle_s = 0.0;                 // how long the viewers took to settle
   uint64_t browser_messages = 0;         // all WebSocket clients together
   uint64_t browser_bytes = 0;
   uint64_t min_viewer_poses = 0;  // the viewer that received the fewest poses
@@ -57,8 +60,15 @@ struct RunResult {
   bool ok = false;
 };
 
+// Total CPU seconds of `processes`.
+double total_cpu(const std::vector<std::unique_ptr<ChildProcess>>& processes) {
+  double s = 0.0;
+  for (const auto& p : processes) s += cpu_seconds(p->pid());
+  return s;
+}
+
 RunResult run_once(int viewers, const std::string& recording, int frames, const std::string& pace,
-                   const fs::path& dir, int run_id, int domain_base) {
+                   const fs::path& dir, int run_id, int domain_base, bool settle) {
   RunResult r;
   const std::string domain = std::to_string(domain_base + run_id % 10);
   const std::string tag = std::to_string(run_id);
@@ -97,8 +107,29 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
       }
     });
   }
+  // The viewers' start-up (participant, discovery of every process and of
+  // each other, the first samples) is paid once per viewer, not per frame:
+  // with --settle, the run starts once they are idle (over 1 s, less than
+  // 10 ms of CPU each), and that start-up is reported on its own.
+  const auto settle_start = std::chrono::steady_clock::now();
+  if (settle && viewers > 0) {
+    double last = total_cpu(viewer_processes);
+    const auto deadline = settle_start + 30s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(1s);
+      const double now = total_cpu(viewer_processes);
+      const bool idle = now - last < 0.010 * viewers;
+      last = now;
+      if (idle) break;
+    }
+    if (std::chrono::steady_clock::now() >= deadline)
+      std::fprintf(stderr, "run %d: the viewers did not settle within 30 s\n", run_id);
+  }
+  r.settle_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - settle_start).count();
   std::vector<double> cpu_before;
   for (auto& v : viewer_processes) cpu_before.push_back(cpu_seconds(v->pid()));
+  if (viewers > 0) r.viewer_startup_cpu_ms = 1000.0 * total_cpu(viewer_processes) / viewers;
   const double server_cpu_before = cpu_seconds(server.pid());
   const double client_cpu_before = cpu_seconds(::getpid());
   double server_cpu = 0.0;
@@ -153,6 +184,7 @@ int main(int argc, char** argv) {
   int frames = 200;
   std::string pace = "reliable";
   int domain_base = 190;
+  bool settle = true;
   CLI::App app{"SLAM throughput over DDS with 0 and with N slam_viewer processes attached"};
   app.add_option("--dataset", dataset, "TUM folder")->capture_default_str();
   app.add_option("--viewers", viewers, "viewer processes of the loaded runs")
@@ -165,6 +197,12 @@ int main(int argc, char** argv) {
   app.add_option("--domain-base", domain_base,
                  "DDS domains of the runs: this and the next 9 (the recording uses the one before)")
       ->check(CLI::Range(1, 222))
+      ->capture_default_str();
+  app.add_option("--settle", settle,
+                 "start each run once the viewers are idle (their start-up reported apart); "
+                 "false: as soon as their HTTP port answers, start-up inside the run")
+      ->capture_default_str();
+  app.add_option("--bin-dir", kBin, "executables to run (another build's, for a baseline)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (!fs::is_directory(dataset)) {
@@ -200,13 +238,15 @@ int main(int argc, char** argv) {
   for (int rep = 0; rep < repetitions; ++rep) {
     for (int c = 0; c < 2; ++c) {
       const int n = c == 0 ? 0 : viewers;
-      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++, domain_base);
+      const RunResult r = run_once(n, recording, frames, pace, dir, run_id++, domain_base, settle);
       if (!r.ok) return 1;
       std::fprintf(stderr,
                    "  repetition %d, %d viewers: %.1f frames/s, %.3f viewer CPU ms per SLAM frame "
-                   "each, slam_server %.1f CPU ms/frame (load %.1f)\n",
+                   "each, slam_server %.1f CPU ms/frame; viewer start-up %.0f CPU ms each, "
+                   "settled after %.1f s (load %.1f)\n",
                    rep + 1, n, r.fps, n > 0 ? r.viewer_cpu_ms_per_frame / n : 0.0,
-                   r.server_cpu_ms_per_frame, rgbd::bench::load_average());
+                   r.server_cpu_ms_per_frame, r.viewer_startup_cpu_ms, r.settle_s,
+                   rgbd::bench::load_average());
       fps[c].push_back(r.fps);
       if (n > 0) viewer_cpu_each.push_back(r.viewer_cpu_ms_per_frame / n);
       last[c] = r;
@@ -229,8 +269,8 @@ int main(int argc, char** argv) {
         r.browser_bytes / 1e6, static_cast<unsigned long long>(r.min_viewer_poses),
         static_cast<unsigned long long>(r.min_viewer_voxels));
   }
-  std::printf("throughput ratio with %d viewers (pace %s): %.3f\n", viewers, pace.c_str(),
-              loaded / base);
+  std::printf("throughput ratio with %d viewers (pace %s%s): %.3f\n", viewers, pace.c_str(),
+              settle ? ", viewers settled" : ", viewers starting", loaded / base);
   std::printf("CPU of one viewer per SLAM frame (median of %d runs): %.3f ms\n", repetitions,
               median(viewer_cpu_each));
   fs::remove_all(dir);

@@ -8,7 +8,10 @@
 // the CPU of one viewer per SLAM frame (all viewers' CPU over the run, from
 // the agent's start until the last map update reached them, divided by the
 // frames and the viewers), the SLAM server's CPU per frame, and what the
-// viewers received.
+// viewers received. By default (--settle true) each run starts once the
+// viewers are idle, and their start-up CPU (participant, discovery) is
+// reported apart; --settle false starts it as soon as their HTTP port
+// answers, so a short run also carries their start-up.
 // --pace recorded instead sends at the camera's 30 Hz: then the figure says
 // whether the SLAM still keeps real time with the viewers attached.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]

@@ -2,6 +2,7 @@
 // keyframes and graph, the map server's voxel updates and every process's
 // status over DDS, and serves a web page (HTTP + WebSocket) that shows them
 // live in 3-D to any number of browsers.
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -124,6 +125,9 @@ int main(int argc, char** argv) {
   node_options.domain = config.dds.domain;
   node_options.keyframe_history = config.dds.keyframe_history;
   node_options.batch_period = std::chrono::milliseconds(config.dds.batch_ms);
+  // The tick only sends the counters: an idle viewer wakes once per period.
+  node_options.tick_period = std::chrono::milliseconds(
+      std::max<int64_t>(1, static_cast<int64_t>(config.browsers.counters_period_s * 1000.0)));
   auto node = rgbd::viewer::ViewerNode::create(node_options, model);
   if (!node) {
     std::fprintf(stderr, "slam_viewer: DDS: %s\n", node.error().c_str());

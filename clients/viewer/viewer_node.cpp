@@ -28,7 +28,6 @@ constexpr int32_t kMapUpdateHistory = 64;
 // Poses are best-effort at up to ~100 Hz; the queue holds a few batch
 // periods (a pose pushed out is counted as lost).
 constexpr size_t kPoseQueue = 64;
-constexpr auto kTickPeriod = std::chrono::milliseconds(100);
 }  // namespace
 
 struct ViewerNode::Impl {
@@ -40,6 +39,7 @@ struct ViewerNode::Impl {
 
   ViewerModel* model = nullptr;
   std::chrono::milliseconds batch_period{40};
+  std::chrono::milliseconds tick_period{100};
   std::shared_ptr<spdlog::logger> log = get_logger("viewer.dds");
   // Before the subscriptions: it outlives every listener that raises it.
   dds::SampleSignal arrived;
@@ -123,10 +123,12 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
   using R = Result<std::unique_ptr<ViewerNode>>;
   if (options.keyframe_history < 1) return R::failure("keyframe_history must be >= 1");
   if (options.batch_period.count() < 1) return R::failure("batch_period must be >= 1 ms");
+  if (options.tick_period.count() < 1) return R::failure("tick_period must be >= 1 ms");
   std::unique_ptr<ViewerNode> node(new ViewerNode());
   Impl& n = *node->impl_;
   n.model = &model;
   n.batch_period = options.batch_period;
+  n.tick_period = options.tick_period;
   auto participant = dds::Participant::create(options.dds_xml, options.dds_profile, options.domain);
   if (!participant) return R::failure(participant.error());
   n.participant = std::move(participant.value());
@@ -173,7 +175,7 @@ void ViewerNode::run(const std::atomic<bool>& stop, const std::function<void()>&
   // if the last batch was less than a period ago.
   bool streaming = false;
   while (!stop) {
-    const auto next_tick = last_tick + kTickPeriod;
+    const auto next_tick = last_tick + n.tick_period;
     const auto next_batch = last_batch + n.batch_period;
     bool early = false;
     if (streaming) {

@@ -21,6 +21,9 @@ struct ViewerNodeOptions {
   // takes everything every subscription holds, and while samples come faster
   // than this it wakes once per period instead of once per sample.
   std::chrono::milliseconds batch_period{40};
+  // How often run() calls its `tick` (after the batch of that moment); an
+  // idle node wakes only for it.
+  std::chrono::milliseconds tick_period{100};
 };
 
 struct ViewerNodeCounters {
@@ -50,8 +53,8 @@ class ViewerNode {
   ViewerNode(const ViewerNode&) = delete;
   ViewerNode& operator=(const ViewerNode&) = delete;
 
-  // Feeds the model until `stop`; `tick` runs about every 100 ms on the same
-  // thread (the caller's periodic work), after the batch of that moment.
+  // Feeds the model until `stop`; `tick` runs about every tick_period on the
+  // same thread (the caller's periodic work), after the batch of that moment.
   void run(const std::atomic<bool>& stop, const std::function<void()>& tick);
 
   ViewerNodeCounters counters() const;

@@ -16,7 +16,7 @@
 // whether the SLAM still keeps real time with the viewers attached.
 // Usage: viewer_load_benchmark [--viewers 8] [--repetitions 3] [--frames 200]
 //                              [--pace reliable|recorded] [--domain-base 190]
-//                              [--settle true|false] [--bin-dir DIR]
+//                              [--settle true|false] [--bin-dir DIR] [--viewer-config FILE]
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -44,6 +44,7 @@ namespace fs = std::filesystem;
 using rgbd::test::ChildProcess;
 
 std::string kBin = RGBD_BIN_DIR;  // --bin-dir: another build's executables (a baseline)
+std::string g_viewer_config;      // --viewer-config: every viewer's --config
 const std::string kXml = std::string(RGBD_SOURCE_DIR) + "/deploy/dds/one_host.xml";
 
 using rgbd::bench::cpu_seconds;
@@ -84,11 +85,20 @@ RunResult run_once(int viewers, const std::string& recording, int frames, const 
   std::vector<uint16_t> ports;
   for (int i = 0; i < viewers; ++i) {
     ports.push_back(rgbd::test::free_tcp_port());
+    std::vector<std::string> args{kBin + "/slam_viewer",
+                                  "--name",
+                                  "v" + std::to_string(i),
+                                  "--port",
+                                  std::to_string(ports.back()),
+                                  "--domain",
+                                  domain,
+                                  "--dds-xml",
+                                  kXml,
+                                  "--log-level",
+                                  "warn"};
+    if (!g_viewer_config.empty()) args.insert(args.end(), {"--config", g_viewer_config});
     viewer_processes.push_back(std::make_unique<ChildProcess>(
-        std::vector<std::string>{kBin + "/slam_viewer", "--name", "v" + std::to_string(i), "--port",
-                                 std::to_string(ports.back()), "--domain", domain, "--dds-xml",
-                                 kXml, "--log-level", "warn"},
-        (dir / ("viewer_" + tag + "_" + std::to_string(i) + ".log")).string()));
+        args, (dir / ("viewer_" + tag + "_" + std::to_string(i) + ".log")).string()));
   }
   for (uint16_t port : ports) {
     for (int i = 0; i < 200 && rgbd::test::http_get(port, "/api/state").status != 200; ++i)
@@ -207,6 +217,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--bin-dir", kBin, "executables to run (another build's, for a baseline)")
       ->capture_default_str();
+  app.add_option("--viewer-config", g_viewer_config, "every viewer's --config (YAML)");
   CLI11_PARSE(app, argc, argv);
   if (!fs::is_directory(dataset)) {
     std::fprintf(stderr, "viewer_load_benchmark: no dataset at %s\n", dataset.c_str());

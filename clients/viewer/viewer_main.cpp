@@ -154,6 +154,8 @@ int main(int argc, char** argv) {
   node_options.domain = config.dds.domain;
   node_options.keyframe_history = config.dds.keyframe_history;
   node_options.batch_period = std::chrono::milliseconds(config.dds.batch_ms);
+  // The Foxglove image channel carries the keyframes' JPEG as they come.
+  node_options.keyframe_images = config.foxglove.enabled;
   // The tick only sends the counters: an idle viewer wakes once per period.
   node_options.tick_period = std::chrono::milliseconds(
       std::max<int64_t>(1, static_cast<int64_t>(config.browsers.counters_period_s * 1000.0)));

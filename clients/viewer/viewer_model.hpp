@@ -75,8 +75,9 @@ class ViewerModel {
 
   ViewerModel(std::string name, const CloudOptions& options, Sink sink);
 
-  // Also shown every keyframe as it comes (the Foxglove server takes its
-  // JPEG). Set before the model is fed; called on the feeding thread.
+  // Shown every keyframe given to on_keyframe or on_keyframe_image (the
+  // Foxglove server takes its JPEG). Set before the model is fed; called on
+  // the feeding thread.
   using KeyframeObserver = std::function<void(const KeyframeRecord&)>;
   void set_keyframe_observer(KeyframeObserver observer) {
     keyframe_observer_ = std::move(observer);
@@ -92,6 +93,10 @@ class ViewerModel {
   // The same from the agent's frame, decoded here (a few ms per keyframe);
   // the reason when it cannot be decoded (counted, the model is unchanged).
   Status on_keyframe(const KeyframeRecord& keyframe);
+  // Only shows the keyframe to the observer (its image); no cloud is made.
+  void on_keyframe_image(const KeyframeRecord& keyframe) {
+    if (keyframe_observer_) keyframe_observer_(keyframe);
+  }
   void on_graph(const GraphRecord& graph);
   // Applies an update to the voxel mirror; refused or out-of-order updates
   // are counted and give the reason (the next snapshot heals the mirror).

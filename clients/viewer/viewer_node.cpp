@@ -33,6 +33,7 @@ constexpr size_t kPoseQueue = 64;
 struct ViewerNode::Impl {
   using PoseSub = dds::Subscriber<rgbd_msg::TrackedPosePubSubType>;
   using PreviewSub = dds::Subscriber<rgbd_msg::KeyframePreviewPubSubType>;
+  using KeyframeSub = dds::Subscriber<rgbd_msg::KeyframePubSubType>;
   using GraphSub = dds::Subscriber<rgbd_msg::OptimizedGraphPubSubType>;
   using UpdateSub = dds::Subscriber<rgbd_msg::MapUpdatePubSubType>;
   using StatusSub = dds::Subscriber<rgbd_msg::ProcessStatusPubSubType>;
@@ -46,6 +47,7 @@ struct ViewerNode::Impl {
   std::unique_ptr<dds::Participant> participant;
   std::unique_ptr<PoseSub> poses;
   std::unique_ptr<PreviewSub> previews;
+  std::unique_ptr<KeyframeSub> keyframes;  // null unless options.keyframe_images
   std::unique_ptr<GraphSub> graphs;
   std::unique_ptr<UpdateSub> updates;
   std::vector<std::unique_ptr<StatusSub>> statuses;
@@ -86,6 +88,13 @@ struct ViewerNode::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       ++counters.keyframes;
     });
+    if (keyframes) {
+      got += drain(*keyframes, [&](const rgbd_msg::Keyframe& msg) {
+        auto record = dds::from_msg(msg);
+        if (!record) return refuse("keyframe", record.error());
+        model->on_keyframe_image(*record);
+      });
+    }
     got += drain(*graphs, [&](const rgbd_msg::OptimizedGraph& msg) {
       auto record = dds::from_msg(msg);
       if (!record) return refuse("graph", record.error());
@@ -141,6 +150,12 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
                                            dds::TopicQos::latched(options.keyframe_history));
   if (!previews) return R::failure("keyframe previews: " + previews.error());
   n.previews = std::move(previews.value());
+  if (options.keyframe_images) {
+    auto keyframes = Impl::KeyframeSub::create(p, dds::kTopicKeyframes,
+                                               dds::TopicQos::latched(options.keyframe_history));
+    if (!keyframes) return R::failure("keyframes: " + keyframes.error());
+    n.keyframes = std::move(keyframes.value());
+  }
   auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
   if (!graphs) return R::failure("graph: " + graphs.error());
   n.graphs = std::move(graphs.value());
@@ -157,6 +172,7 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
   // raises the signal for those.
   n.poses->attach(&n.arrived);
   n.previews->attach(&n.arrived);
+  if (n.keyframes) n.keyframes->attach(&n.arrived);
   n.graphs->attach(&n.arrived);
   n.updates->attach(&n.arrived);
   for (auto& sub : n.statuses) sub->attach(&n.arrived);

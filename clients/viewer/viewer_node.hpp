@@ -24,6 +24,10 @@ struct ViewerNodeOptions {
   // How often run() calls its `tick` (after the batch of that moment); an
   // idle node wakes only for it.
   std::chrono::milliseconds tick_period{100};
+  // Also read slam/keyframes, only to hand each keyframe's JPEG bytes to
+  // ViewerModel::on_keyframe_image (the Foxglove image channel); nothing is
+  // decoded. Clouds always come from slam/keyframe_previews.
+  bool keyframe_images = false;
 };
 
 struct ViewerNodeCounters {

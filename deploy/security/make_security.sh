@@ -106,18 +106,18 @@ processes=(agent slam_server map_server viewer planner)
 declare -A publish subscribe
 publish[agent]="rgbd/frames rgbd/end_of_stream agent/status"
 subscribe[agent]="rgbd/frame_ack"
-publish[slam_server]="rgbd/frame_ack slam/pose slam/keyframes slam/graph slam/status"
+publish[slam_server]="rgbd/frame_ack slam/pose slam/keyframes slam/keyframe_previews slam/graph slam/status"
 subscribe[slam_server]="rgbd/frames rgbd/end_of_stream"
 publish[map_server]="map/reply map/status map/updates"
 subscribe[map_server]="slam/keyframes slam/graph map/request"
 publish[viewer]=""
-subscribe[viewer]="slam/pose slam/keyframes slam/graph slam/status map/updates agent/status map/status"
+subscribe[viewer]="slam/pose slam/keyframes slam/keyframe_previews slam/graph slam/status map/updates agent/status map/status"
 publish[planner]="map/request"
 subscribe[planner]="map/reply map/status map/updates"
 identities=("${processes[@]}")
 if ((bench)); then
   identities+=(bench)
-  all_topics="rgbd/frames rgbd/end_of_stream rgbd/frame_ack slam/pose slam/keyframes slam/graph"
+  all_topics="rgbd/frames rgbd/end_of_stream rgbd/frame_ack slam/pose slam/keyframes slam/keyframe_previews slam/graph"
   all_topics+=" agent/status slam/status map/status map/request map/reply map/updates"
   publish[bench]=$all_topics
   subscribe[bench]=$all_topics

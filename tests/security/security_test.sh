@@ -280,10 +280,10 @@ if wait_for "$map_pid" 60; then map_rc=$waited_rc; else stop "$map_pid"; fi
 forget "$map_pid"
 map_line="$(grep '^DDS: ' "$work/secure_map.log" | tail -1)"
 map_keyframes="$(echo "$map_line" | sed -n 's/^DDS: \([0-9]*\) keyframes received.*/\1/p')"
-requests="$(echo "$map_line" | sed -n 's/.* \([0-9]*\) requests,.*/\1/p')"
+requests="$(echo "$map_line" | sed -n 's/.* \([0-9]*\) requests (.*/\1/p')"
 check "map_server: exit code, keyframes received (secured)" "0, > 0" \
   "$map_rc, ${map_keyframes:-none}" "$( [[ $map_rc == 0 && "${map_keyframes:-0}" -gt 0 ]]; echo $?)"
-# The planner's map_query says what it sent: its readiness probes (STATS
+# The planner's map_query says what it sent: its readiness probes (one-point
 # requests until the server answers) and the query itself.
 planner_sent="$(sed -n 's/^map_query: sent \([0-9]*\) request(s) and \([0-9]*\) readiness probe(s)$/\1 \2/p' \
   "$work/query_planner.log" | awk '{print $1 + $2}')"

@@ -23,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/e2e/e2e_test.hpp"
 #include "tests/process_util.hpp"
 #include "tests/test_data.hpp"
 #include "tests/web_client.hpp"
@@ -35,27 +36,17 @@ using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-const std::string kBin = RGBD_BIN_DIR;
+using test::kBin;
+using test::kFr1;
+const std::string kXml = test::kOneHostXml;
 const std::string kSource = RGBD_SOURCE_DIR;
-const std::string kXml = kSource + "/deploy/dds/one_host.xml";
 const std::string kClient = kSource + "/clients/viewer/foxglove/foxglove_check.js";
-const std::string kFr1 = "rgbd_dataset_freiburg1_xyz";
 constexpr int kFrames = 120;
 const std::vector<std::string> kTopics = {"/slam/keyframe_image", "/tf",         "/slam/trajectory",
                                           "/slam/keyframe_cloud", "/map/voxels", "/status"};
 
-class FoxgloveEndpoint : public ::testing::Test {
+class FoxgloveEndpoint : public test::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("foxglove_test_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0) std::fprintf(stderr, "shm clean\n");
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
   std::unique_ptr<test::ChildProcess> client(const std::string& name, uint16_t port,
                                              std::vector<std::string> extra = {}) {
     std::vector<std::string> args = {"/usr/bin/env",
@@ -108,7 +99,6 @@ class FoxgloveEndpoint : public ::testing::Test {
       EXPECT_NEAR(fox["q"][i].get<double>(), viewer["q"][i].get<double>(), 1e-6);
   }
 
-  fs::path dir_;
   const std::string domain_ = "211";
 };
 

@@ -18,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/base64.hpp"
 #include "tests/process_util.hpp"
 #include "tests/web_client.hpp"
 
@@ -139,33 +140,6 @@ class ChromeDriver {
       return std::nullopt;
     }
     return nlohmann::json::parse(reply.body)["value"];
-  }
-
-  static std::string base64_decode(const std::string& in) {
-    std::string out;
-    int buffer = 0, bits = 0;
-    for (char c : in) {
-      int v;
-      if (c >= 'A' && c <= 'Z')
-        v = c - 'A';
-      else if (c >= 'a' && c <= 'z')
-        v = c - 'a' + 26;
-      else if (c >= '0' && c <= '9')
-        v = c - '0' + 52;
-      else if (c == '+')
-        v = 62;
-      else if (c == '/')
-        v = 63;
-      else
-        continue;
-      buffer = (buffer << 6) | v;
-      bits += 6;
-      if (bits >= 8) {
-        bits -= 8;
-        out.push_back(static_cast<char>((buffer >> bits) & 0xff));
-      }
-    }
-    return out;
   }
 
   uint16_t port_ = 0;

@@ -12,15 +12,6 @@
 
 namespace rgbd::planner {
 
-namespace {
-
-// Samples of map/updates a late mirror asks the writer's history for: at
-// least the map server's history depth (twice its snapshot period), so the
-// history holds a snapshot.
-constexpr int32_t kUpdateHistory = 64;
-
-}  // namespace
-
 struct OccupancyMirror::Impl {
   using UpdateSub = dds::DirectSubscriber<rgbd_msg::MapUpdatePubSubType>;
 
@@ -62,7 +53,7 @@ Result<std::unique_ptr<OccupancyMirror>> OccupancyMirror::connect(const ClientOp
   if (!participant) return R::failure(participant.error());
   m.participant = std::move(participant.value());
   auto updates = Impl::UpdateSub::create(
-      *m.participant, dds::kTopicMapUpdates, dds::TopicQos::latched(kUpdateHistory),
+      *m.participant, dds::kTopicMapUpdates, dds::TopicQos::latched(dds::kMapUpdatesReaderHistory),
       [&m](rgbd_msg::MapUpdate&& msg) { m.on_update(std::move(msg)); });
   if (!updates) return R::failure("map/updates: " + updates.error());
   m.updates = std::move(updates.value());

@@ -22,9 +22,6 @@ namespace {
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-// The map server keeps 32 updates (two snapshot periods); a deeper reader
-// history costs nothing while the viewer keeps up.
-constexpr int32_t kMapUpdateHistory = 64;
 // Poses are best-effort at up to ~100 Hz; the queue holds a few batch
 // periods (a pose pushed out is counted as lost).
 constexpr size_t kPoseQueue = 64;
@@ -159,8 +156,8 @@ Result<std::unique_ptr<ViewerNode>> ViewerNode::create(const ViewerNodeOptions& 
   auto graphs = Impl::GraphSub::create(p, dds::kTopicGraph, dds::TopicQos::latched(1));
   if (!graphs) return R::failure("graph: " + graphs.error());
   n.graphs = std::move(graphs.value());
-  auto updates =
-      Impl::UpdateSub::create(p, dds::kTopicMapUpdates, dds::TopicQos::latched(kMapUpdateHistory));
+  auto updates = Impl::UpdateSub::create(p, dds::kTopicMapUpdates,
+                                         dds::TopicQos::latched(dds::kMapUpdatesReaderHistory));
   if (!updates) return R::failure("map updates: " + updates.error());
   n.updates = std::move(updates.value());
   for (const char* topic : {dds::kTopicAgentStatus, dds::kTopicSlamStatus, dds::kTopicMapStatus}) {

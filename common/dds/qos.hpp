@@ -83,6 +83,12 @@ struct ContentFilter {
   std::vector<std::string> parameters;
 };
 
+// History a map/updates reader (viewer, planner mirror) asks for: at least
+// the map server's writer history (2 * snapshot_every, 32 by default), so a
+// late reader is handed a snapshot and every delta after it; deeper costs
+// nothing while the reader keeps up.
+inline constexpr int32_t kMapUpdatesReaderHistory = 64;
+
 // rgbd/frames: the agent's writer and the SLAM server's reader share this
 // liveliness lease, so a dead agent is noticed within a second.
 inline constexpr std::chrono::milliseconds kFramesLiveliness{1000};

@@ -14,40 +14,13 @@
 #include "foxglove/FrameTransform.pb.h"
 #include "foxglove/PointCloud.pb.h"
 #include "foxglove/PosesInFrame.pb.h"
+#include "tests/base64.hpp"
 
 namespace rgbd::viewer::foxglove {
 namespace {
 
 using nlohmann::json;
 constexpr uint32_t kAll = ~0u;
-
-std::string unbase64(const std::string& text) {
-  std::string out;
-  uint32_t bits = 0;
-  int n = 0;
-  for (char c : text) {
-    int v;
-    if (c >= 'A' && c <= 'Z')
-      v = c - 'A';
-    else if (c >= 'a' && c <= 'z')
-      v = c - 'a' + 26;
-    else if (c >= '0' && c <= '9')
-      v = c - '0' + 52;
-    else if (c == '+')
-      v = 62;
-    else if (c == '/')
-      v = 63;
-    else
-      continue;  // '=' padding
-    bits = bits << 6 | static_cast<uint32_t>(v);
-    n += 6;
-    if (n >= 8) {
-      n -= 8;
-      out += static_cast<char>((bits >> n) & 0xff);
-    }
-  }
-  return out;
-}
 
 // The model's messages, as slam_viewer's sink hands them over.
 struct Feed {
@@ -108,7 +81,7 @@ TEST(FoxgloveChannels, EverySchemaIsAFileDescriptorSetWithItsMessage) {
     EXPECT_EQ(c.schema_encoding, "protobuf");
     EXPECT_EQ(c.schema_name.rfind("foxglove.", 0), 0u);
     google::protobuf::FileDescriptorSet set;
-    ASSERT_TRUE(set.ParseFromString(unbase64(c.schema)));
+    ASSERT_TRUE(set.ParseFromString(test::base64_decode(c.schema)));
     // A pool built from the set alone (imports first) knows the message.
     google::protobuf::DescriptorPool pool;
     for (const auto& file : set.file()) ASSERT_NE(pool.BuildFile(file), nullptr) << file.name();
